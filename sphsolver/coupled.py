@@ -1,13 +1,15 @@
 """Thermo-mechanically coupled SPH (TMC-SPH) driver: explicit mechanics (central-difference
 leapfrog: velocities at half steps) with the heat equation sub-cycled or multi-rate.
 
-Per mechanical step n -> n+1 (dt):
+Per mechanical step n -> n+1 (dt), one call of kernels.solid_step.leapfrog_step (fused,
+tested to round-off against the per-term reference kernels of kernels.solid named here):
   1. sigma^n from rho^n, S^n, T^n (EOS + thermal term)          kernels.solid.cauchy_stress
   2. a^n (momentum, viscosity, artificial pressure, body force)  kernels.solid.momentum_rate
   3. v^{n+1/2} = v^{n-1/2} + dt a^n, prescribed components imposed
   4. l, drho/dt, sum V v.gradW from (x^n, v^{n+1/2})            kernels.solid.continuity_and_velocity_gradient
   5. rho^{n+1}, S^{n+1} (Jaumann + model), T += dt * thermoelastic rate
   6. x^{n+1} = x^n + dt v^{n+1/2}
+Outputs recompute sigma, p and the accelerations with the reference kernels.
   7. heat conduction: the time accumulated since the last heat update is integrated with
      forward-Euler sub-steps no longer than dt_fraction x the thermal limit, on pair
      coefficients of the current configuration (rebuilt when particles moved more than
@@ -28,8 +30,8 @@ from mdsph.errors import InstabilityError, StabilityLimitError
 
 from .kernels.heat import conduction_pair_factors, explicit_heat_steps, laplacian_correction
 from .kernels.lucy import lucy_w
-from .kernels.solid import (_adiabatic_sound_speed, cauchy_stress, conduction_rate_moving, mechanical_step,
-                            scaled_accelerations)
+from .kernels.solid import _adiabatic_sound_speed, cauchy_stress, conduction_rate_moving, scaled_accelerations
+from .kernels.solid_step import leapfrog_step, work_arrays
 from .neighbours import build_neighbour_slots
 from .particles import ParticleSet
 
@@ -140,7 +142,7 @@ class CoupledRunner:
         self.p = np.zeros(n)
         self.sigma_th = np.zeros(n)
         self.work = np.zeros(n)
-        self.scratch = np.zeros((n, 3, 3))
+        self.P, self.Q = work_arrays(n, ps.dim)    # packed neighbour rows of the fused step
         self.cs = np.zeros(n)
         self.E = np.where(ps.mech, ps.youngs, 0.0)
         self.rebuilds = 0
@@ -223,13 +225,12 @@ class CoupledRunner:
     def step(self, st: CoupledState, dt: float, heat_dt_max: float, force_heat: bool):
         ps, nm = self.ps, self.numerics
         self.last_dt = dt
-        mechanical_step(st.x, st.v, st.rho, st.S, st.strain, st.T, st.plastic, st.eps_p, self.mass, self.rho0,
-                        self.K, self.alpha, self.T0, self.E, ps.nu, ps.shear, ps.c, ps.yield_stress, ps.model,
-                        ps.nl_a, ps.nl_b, ps.mech, self.nbr, self.cnt, ps.h, ps.dim, nm.gradient_correction,
-                        nm.beta1, nm.beta2, nm.artificial_pressure, self.nbar, self.w_dp, self.gravity,
-                        nm.damping, nm.inertia_scaling, self.v_fixed_mask, self.v_fixed, self.any_fixed_v,
-                        self.te_coef, dt, self.p, self.sigma, self.sigma_th, self.cs, self.acc, self.drho,
-                        self.L, self.te_sum, self.scratch)
+        leapfrog_step(st.x, st.v, st.rho, st.S, st.strain, st.T, st.plastic, st.eps_p, self.mass, self.rho0,
+                      self.K, self.alpha, self.T0, self.E, ps.nu, ps.shear, ps.c, ps.yield_stress, ps.model,
+                      ps.nl_a, ps.nl_b, ps.mech, self.nbr, ps.h, ps.dim, nm.gradient_correction,
+                      nm.beta1, nm.beta2, nm.artificial_pressure, self.nbar, self.w_dp, self.gravity,
+                      nm.damping, nm.inertia_scaling, self.v_fixed_mask, self.v_fixed, self.any_fixed_v,
+                      self.te_coef, dt, self.P, self.Q, self.acc, self.drho, self.L, self.te_sum)
         st.t += dt
         st.step += 1
         # heat conduction: sub-cycled (heat limit < dt) or multi-rate (heat limit > dt)

@@ -373,7 +373,9 @@ def mechanical_step(x, v, rho, S, strain, T, plastic, eps_p, mass, rho0, K, alph
                     yield_stress, model, nl_a, nl_b, mech, nbr, cnt, h, dim, correct, beta1, beta2, gamma,
                     nbar, w_dp, gravity, damping, s_m, fixed_mask, fixed_v, any_fixed, te_coef, dt,
                     p, sigma, sigma_th, cs, acc, drho, L, te_sum, scratch):
-    """One leapfrog step of the solid (docs/tmc-sph.md), all kernels in one compiled call:
+    """One leapfrog step of the solid composed from the per-term kernels above: the readable
+    reference that ``kernels.solid_step.leapfrog_step`` (the solver's fused hot path) is
+    tested against (tests/sph/test_solid_step.py).
     sigma^n -> a^n -> v^{n+1/2} -> (l, drho, div v) -> rho, S, T, x at n+1. In place."""
     cauchy_stress(S, rho, rho0, K, alpha, T, T0, mech, p, sigma, sigma_th)
     scaled_accelerations(x, v, rho, mass, sigma, p, E, K, alpha, T0, c_v, mech, nbr, cnt, h, dim, beta1,

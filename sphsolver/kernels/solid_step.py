@@ -1,0 +1,486 @@
+"""The TMC-SPH leapfrog step as fused, dimension-specialised numba kernels (the hot path).
+
+Same equations as ``kernels.solid`` (paper Sec. 3; see that module's header for the list),
+which stays the readable per-term reference that the analytical tests drive; this module
+reorganises the work of one mechanical step for speed and is tested against the reference
+composition to round-off (tests/sph/test_solid_step.py). SI units throughout.
+
+Why it is faster (docs/benchmarks.md, "coupled step"):
+* **Packed neighbour data.** Before each pair pass the fields a neighbour j contributes are
+  copied into one row per particle: sigma/rho^2, wave speed, density, mass for the momentum
+  pass (``pack_stress_state``); position, half-step velocity, mass, volume for the
+  continuity pass (written by the momentum pass's tail). The 1/rho_j^2 division leaves the pair loop and a neighbour's data sit
+  in one or two cache lines.
+* **Branch-free, fixed-trip pair loops** over all neighbour slots. Slots past ``cnt[i]``
+  hold ``i`` itself and contribute exactly zero (x_ii = 0); pairs in the skin beyond h get
+  (1 - q) clamped to 0; thermal-only neighbours carry zero mass and volume; the viscosity
+  switch v_ij.x_ij < 0 is min(v_ij.x_ij, 0). LLVM then vectorises the loops (AVX gathers).
+* **2D/1D kernels without the z components** (plane strain: sigma_zz, sigma_xz, sigma_yz do
+  not enter the in-plane momentum; l has no z row or column), a general 3D kernel.
+* **Fusion.** EOS, thermal stress and wave speed are computed while packing; the kick and
+  the kinematics rows are the tail of the momentum pass; the Jaumann stress update (explicit formulas for the symmetric
+  S), the density, thermoelastic temperature and position updates are the tail of the
+  continuity pass. Each tail touches only particle i's own state, and the neighbours read
+  the packed copies, so fusing does not change any result.
+"""
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .lucy import lucy_alpha
+
+# packed momentum rows: x, v, sigma/rho^2 (Voigt), |p|/rho^2, c, rho, m (0 if thermal-only)
+MOM_WIDTH_2D = 12   # x0 x1 v0 v1 s00 s11 s01 ap c rho m (pad)
+MOM_WIDTH_3D = 16   # x0 x1 x2 v0 v1 v2 s00 s11 s22 s01 s02 s12 ap c rho m
+# packed kinematics rows: x, v, m, V (both 0 if thermal-only)
+KIN_WIDTH_2D = 6    # x0 x1 v0 v1 m V
+KIN_WIDTH_3D = 8    # x0 x1 x2 v0 v1 v2 m V
+
+
+@njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
+def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s_m, wide, P):
+    """Cauchy stress sigma = S - [K (rho/rho0 - 1) + 3 K alpha (T - T0)] I (paper EOS and
+    thermal term), divided by rho^2, the adiabatic wave speed
+    c = sqrt([E + (3 K alpha)^2 T0/(rho c_v)]/(rho s_m)) and |p|/rho^2, packed per particle.
+    ``wide`` False: the 2D layout (MOM_WIDTH_2D), True: 3D (MOM_WIDTH_3D)."""
+    n = x.shape[0]
+    for i in prange(n):
+        if mech[i] and rho[i] > 0.0:
+            ri2 = 1.0 / (rho[i] * rho[i])
+            p = K[i] * (rho[i] / rho0[i] - 1.0)
+            te = 3.0 * K[i] * alpha[i]
+            iso = p + te * (T[i] - T0[i])
+            c = math.sqrt((E[i] + te * te * T0[i] / (rho[i] * c_v[i])) / (rho[i] * s_m))
+            m = mass[i]
+        else:
+            ri2 = 0.0
+            p = 0.0
+            iso = 0.0
+            c = 0.0
+            m = 0.0
+        if wide:
+            P[i, 0] = x[i, 0]; P[i, 1] = x[i, 1]; P[i, 2] = x[i, 2]
+            P[i, 3] = v[i, 0]; P[i, 4] = v[i, 1]; P[i, 5] = v[i, 2]
+            P[i, 6] = (S[i, 0, 0] - iso) * ri2
+            P[i, 7] = (S[i, 1, 1] - iso) * ri2
+            P[i, 8] = (S[i, 2, 2] - iso) * ri2
+            P[i, 9] = S[i, 0, 1] * ri2
+            P[i, 10] = S[i, 0, 2] * ri2
+            P[i, 11] = S[i, 1, 2] * ri2
+            P[i, 12] = abs(p) * ri2
+            P[i, 13] = c
+            P[i, 14] = rho[i]
+            P[i, 15] = m
+        else:
+            P[i, 0] = x[i, 0]; P[i, 1] = x[i, 1]
+            P[i, 2] = v[i, 0]; P[i, 3] = v[i, 1]
+            P[i, 4] = (S[i, 0, 0] - iso) * ri2
+            P[i, 5] = (S[i, 1, 1] - iso) * ri2
+            P[i, 6] = S[i, 0, 1] * ri2
+            P[i, 7] = abs(p) * ri2
+            P[i, 8] = c
+            P[i, 9] = rho[i]
+            P[i, 10] = m
+            P[i, 11] = 0.0
+
+
+@njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
+def momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, gravity, damping, s_m,
+                         v, fixed_mask, fixed_v, any_fixed, dt, acc, Q):
+    """Momentum equation (paper), 1D/2D: dv_i/dt = sum_j m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2
+    - Pi_ij I - P^a_ij I) grad_i W_ij + g, with inertia scaling s_m (elastic and artificial
+    pressure terms and g over s_m, viscosity and damping -damping v_i not: a mechanics-only
+    mass scaling), then the kick and particle i's kinematics row ``Q`` (KIN_WIDTH_2D) for
+    the continuity pass. ``P``: MOM_WIDTH_2D rows from ``pack_stress_state``."""
+    n = P.shape[0]
+    w = nbr.shape[1]
+    alpha_d = lucy_alpha(h, dim)
+    kfac = 12.0 * alpha_d / (h * h)
+    inv_h = 1.0 / h
+    eps_h2 = 0.01 * h * h
+    inv_s = 1.0 / s_m
+    b1 = beta1 * s_m
+    b2 = beta2 * s_m
+    use_ap = gamma > 0.0
+    for i in prange(n):
+        a0 = 0.0
+        a1 = 0.0
+        if mech[i]:
+            xi0 = P[i, 0]; xi1 = P[i, 1]
+            vi0 = P[i, 2]; vi1 = P[i, 3]
+            si00 = P[i, 4]; si11 = P[i, 5]; si01 = P[i, 6]
+            api = P[i, 7]; ci = P[i, 8]; rhoi = P[i, 9]
+            # two loops: the artificial-pressure power inside a branch stops vectorisation
+            if use_ap:
+                for k in range(w):
+                    j = nbr[i, k]
+                    xij0 = xi0 - P[j, 0]
+                    xij1 = xi1 - P[j, 1]
+                    r2 = xij0 * xij0 + xij1 * xij1
+                    q = math.sqrt(r2) * inv_h
+                    omq = max(1.0 - q, 0.0)
+                    f = -kfac * omq * omq * P[j, 10]          # m_j (dW/dr)/r, 0 beyond h
+                    vx = min((vi0 - P[j, 2]) * xij0 + (vi1 - P[j, 3]) * xij1, 0.0)
+                    # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
+                    hv = h * vx
+                    d = r2 + eps_h2
+                    iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 8]) * d) / (d * d * 0.5 * (rhoi + P[j, 9]))
+                    fw = alpha_d * (1.0 + 3.0 * q) * omq * omq * omq / w_dp
+                    iso += gamma * (api + P[j, 7]) * fw ** nbar
+                    s00 = si00 + P[j, 4] - iso
+                    s11 = si11 + P[j, 5] - iso
+                    s01 = si01 + P[j, 6]
+                    a0 += f * (s00 * xij0 + s01 * xij1)
+                    a1 += f * (s01 * xij0 + s11 * xij1)
+            else:
+                for k in range(w):
+                    j = nbr[i, k]
+                    xij0 = xi0 - P[j, 0]
+                    xij1 = xi1 - P[j, 1]
+                    r2 = xij0 * xij0 + xij1 * xij1
+                    q = math.sqrt(r2) * inv_h
+                    omq = max(1.0 - q, 0.0)
+                    f = -kfac * omq * omq * P[j, 10]          # m_j (dW/dr)/r, 0 beyond h
+                    vx = min((vi0 - P[j, 2]) * xij0 + (vi1 - P[j, 3]) * xij1, 0.0)
+                    # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
+                    hv = h * vx
+                    d = r2 + eps_h2
+                    iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 8]) * d) / (d * d * 0.5 * (rhoi + P[j, 9]))
+                    s00 = si00 + P[j, 4] - iso
+                    s11 = si11 + P[j, 5] - iso
+                    s01 = si01 + P[j, 6]
+                    a0 += f * (s00 * xij0 + s01 * xij1)
+                    a1 += f * (s01 * xij0 + s11 * xij1)
+            a0 = (a0 + gravity[0] - damping * s_m * vi0) * inv_s
+            a1 = (a1 + gravity[1] - damping * s_m * vi1) * inv_s
+        acc[i, 0] = a0
+        acc[i, 1] = a1
+        acc[i, 2] = 0.0
+        if any_fixed:           # kick: v^{n+1/2} = v^{n-1/2} + dt a^n, prescribed components imposed
+            v[i, 0] = fixed_v[i, 0] if fixed_mask[i, 0] else v[i, 0] + dt * a0
+            v[i, 1] = fixed_v[i, 1] if fixed_mask[i, 1] else v[i, 1] + dt * a1
+        else:
+            v[i, 0] += dt * a0
+            v[i, 1] += dt * a1
+        # kinematics rows for the continuity pass: x^n, v^{n+1/2}, m, V
+        m = P[i, 10]
+        Q[i, 0] = P[i, 0]; Q[i, 1] = P[i, 1]
+        Q[i, 2] = v[i, 0]; Q[i, 3] = v[i, 1]
+        Q[i, 4] = m; Q[i, 5] = m / P[i, 9] if m > 0.0 else 0.0
+
+
+@njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
+def momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, gravity, damping, s_m,
+                         v, fixed_mask, fixed_v, any_fixed, dt, acc, Q):
+    """As ``momentum_and_kick_2d`` with all three components (``P``: MOM_WIDTH_3D rows,
+    ``Q``: KIN_WIDTH_3D)."""
+    n = P.shape[0]
+    w = nbr.shape[1]
+    alpha_d = lucy_alpha(h, dim)
+    kfac = 12.0 * alpha_d / (h * h)
+    inv_h = 1.0 / h
+    eps_h2 = 0.01 * h * h
+    inv_s = 1.0 / s_m
+    b1 = beta1 * s_m
+    b2 = beta2 * s_m
+    use_ap = gamma > 0.0
+    for i in prange(n):
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        if mech[i]:
+            xi0 = P[i, 0]; xi1 = P[i, 1]; xi2 = P[i, 2]
+            vi0 = P[i, 3]; vi1 = P[i, 4]; vi2 = P[i, 5]
+            si00 = P[i, 6]; si11 = P[i, 7]; si22 = P[i, 8]
+            si01 = P[i, 9]; si02 = P[i, 10]; si12 = P[i, 11]
+            api = P[i, 12]; ci = P[i, 13]; rhoi = P[i, 14]
+            # two loops: the artificial-pressure power inside a branch stops vectorisation
+            if use_ap:
+                for k in range(w):
+                    j = nbr[i, k]
+                    xij0 = xi0 - P[j, 0]
+                    xij1 = xi1 - P[j, 1]
+                    xij2 = xi2 - P[j, 2]
+                    r2 = xij0 * xij0 + xij1 * xij1 + xij2 * xij2
+                    q = math.sqrt(r2) * inv_h
+                    omq = max(1.0 - q, 0.0)
+                    f = -kfac * omq * omq * P[j, 15]
+                    vx = min((vi0 - P[j, 3]) * xij0 + (vi1 - P[j, 4]) * xij1 + (vi2 - P[j, 5]) * xij2, 0.0)
+                    # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
+                    hv = h * vx
+                    d = r2 + eps_h2
+                    iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 13]) * d) / (d * d * 0.5 * (rhoi + P[j, 14]))
+                    fw = alpha_d * (1.0 + 3.0 * q) * omq * omq * omq / w_dp
+                    iso += gamma * (api + P[j, 12]) * fw ** nbar
+                    s00 = si00 + P[j, 6] - iso
+                    s11 = si11 + P[j, 7] - iso
+                    s22 = si22 + P[j, 8] - iso
+                    s01 = si01 + P[j, 9]
+                    s02 = si02 + P[j, 10]
+                    s12 = si12 + P[j, 11]
+                    a0 += f * (s00 * xij0 + s01 * xij1 + s02 * xij2)
+                    a1 += f * (s01 * xij0 + s11 * xij1 + s12 * xij2)
+                    a2 += f * (s02 * xij0 + s12 * xij1 + s22 * xij2)
+            else:
+                for k in range(w):
+                    j = nbr[i, k]
+                    xij0 = xi0 - P[j, 0]
+                    xij1 = xi1 - P[j, 1]
+                    xij2 = xi2 - P[j, 2]
+                    r2 = xij0 * xij0 + xij1 * xij1 + xij2 * xij2
+                    q = math.sqrt(r2) * inv_h
+                    omq = max(1.0 - q, 0.0)
+                    f = -kfac * omq * omq * P[j, 15]
+                    vx = min((vi0 - P[j, 3]) * xij0 + (vi1 - P[j, 4]) * xij1 + (vi2 - P[j, 5]) * xij2, 0.0)
+                    # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
+                    hv = h * vx
+                    d = r2 + eps_h2
+                    iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 13]) * d) / (d * d * 0.5 * (rhoi + P[j, 14]))
+                    s00 = si00 + P[j, 6] - iso
+                    s11 = si11 + P[j, 7] - iso
+                    s22 = si22 + P[j, 8] - iso
+                    s01 = si01 + P[j, 9]
+                    s02 = si02 + P[j, 10]
+                    s12 = si12 + P[j, 11]
+                    a0 += f * (s00 * xij0 + s01 * xij1 + s02 * xij2)
+                    a1 += f * (s01 * xij0 + s11 * xij1 + s12 * xij2)
+                    a2 += f * (s02 * xij0 + s12 * xij1 + s22 * xij2)
+            a0 = (a0 + gravity[0] - damping * s_m * vi0) * inv_s
+            a1 = (a1 + gravity[1] - damping * s_m * vi1) * inv_s
+            a2 = (a2 + gravity[2] - damping * s_m * vi2) * inv_s
+        acc[i, 0] = a0
+        acc[i, 1] = a1
+        acc[i, 2] = a2
+        if any_fixed:           # kick: v^{n+1/2} = v^{n-1/2} + dt a^n, prescribed components imposed
+            v[i, 0] = fixed_v[i, 0] if fixed_mask[i, 0] else v[i, 0] + dt * a0
+            v[i, 1] = fixed_v[i, 1] if fixed_mask[i, 1] else v[i, 1] + dt * a1
+            v[i, 2] = fixed_v[i, 2] if fixed_mask[i, 2] else v[i, 2] + dt * a2
+        else:
+            v[i, 0] += dt * a0
+            v[i, 1] += dt * a1
+            v[i, 2] += dt * a2
+        m = P[i, 15]
+        Q[i, 0] = P[i, 0]; Q[i, 1] = P[i, 1]; Q[i, 2] = P[i, 2]
+        Q[i, 3] = v[i, 0]; Q[i, 4] = v[i, 1]; Q[i, 5] = v[i, 2]
+        Q[i, 6] = m; Q[i, 7] = m / P[i, 14] if m > 0.0 else 0.0
+
+
+@njit(cache=True)
+def _sym3_inverse_times(l00, l01, l02, l10, l11, l12, l20, l21, l22, m00, m01, m02, m11, m12, m22):
+    """l M^-1 for a symmetric M (returns l unchanged when M is singular)."""
+    c00 = m11 * m22 - m12 * m12
+    c01 = m02 * m12 - m01 * m22
+    c02 = m01 * m12 - m02 * m11
+    det = m00 * c00 + m01 * c01 + m02 * c02
+    if abs(det) > 1e-12 * (abs(m00) + abs(m11) + abs(m22)) ** 3 and det != 0.0:
+        inv = 1.0 / det
+        b00 = c00 * inv; b01 = c01 * inv; b02 = c02 * inv
+        b11 = (m00 * m22 - m02 * m02) * inv
+        b12 = (m01 * m02 - m00 * m12) * inv
+        b22 = (m00 * m11 - m01 * m01) * inv
+        return (l00 * b00 + l01 * b01 + l02 * b02, l00 * b01 + l01 * b11 + l02 * b12,
+                l00 * b02 + l01 * b12 + l02 * b22,
+                l10 * b00 + l11 * b01 + l12 * b02, l10 * b01 + l11 * b11 + l12 * b12,
+                l10 * b02 + l11 * b12 + l12 * b22,
+                l20 * b00 + l21 * b01 + l22 * b02, l20 * b01 + l21 * b11 + l22 * b12,
+                l20 * b02 + l21 * b12 + l22 * b22)
+    return l00, l01, l02, l10, l11, l12, l20, l21, l22
+
+
+@njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
+def continuity_and_velocity_gradient(Q, rho, nbr, mech, h, dim, correct, L, drho, te_sum):
+    """Second pair pass, on (x^n, v^{n+1/2}) packed in ``Q`` (KIN_WIDTH_2D rows for dim <= 2,
+    KIN_WIDTH_3D for 3D; the pair loop without z components in 1D/2D):
+    continuity drho_i/dt = sum_j m_j v_ij.grad W, velocity gradient l_i = -sum_j V_j v_ij (x)
+    grad W (times M_i^-1 when ``correct``: then drho = -rho tr l, -div v = -tr l), into ``L``,
+    ``drho``, ``te_sum``."""
+    n = Q.shape[0]
+    w = nbr.shape[1]
+    kfac = 12.0 * lucy_alpha(h, dim) / (h * h)
+    inv_h = 1.0 / h
+    for i in prange(n):
+        if not mech[i]:
+            for a in range(3):
+                for b in range(3):
+                    L[i, a, b] = 0.0
+            drho[i] = 0.0
+            te_sum[i] = 0.0
+            continue
+        if dim == 3:
+            xi0 = Q[i, 0]; xi1 = Q[i, 1]; xi2 = Q[i, 2]
+            vi0 = Q[i, 3]; vi1 = Q[i, 4]; vi2 = Q[i, 5]
+            dr = 0.0; ts = 0.0
+            l00 = 0.0; l01 = 0.0; l02 = 0.0
+            l10 = 0.0; l11 = 0.0; l12 = 0.0
+            l20 = 0.0; l21 = 0.0; l22 = 0.0
+            m00 = 0.0; m01 = 0.0; m02 = 0.0; m11 = 0.0; m12 = 0.0; m22 = 0.0
+            for k in range(w):
+                j = nbr[i, k]
+                xij0 = xi0 - Q[j, 0]
+                xij1 = xi1 - Q[j, 1]
+                xij2 = xi2 - Q[j, 2]
+                r2 = xij0 * xij0 + xij1 * xij1 + xij2 * xij2
+                omq = max(1.0 - math.sqrt(r2) * inv_h, 0.0)
+                mf = kfac * omq * omq
+                g0 = -xij0 * mf
+                g1 = -xij1 * mf
+                g2 = -xij2 * mf
+                vij0 = vi0 - Q[j, 3]
+                vij1 = vi1 - Q[j, 4]
+                vij2 = vi2 - Q[j, 5]
+                vdg = vij0 * g0 + vij1 * g1 + vij2 * g2
+                Vj = Q[j, 7]
+                dr += Q[j, 6] * vdg
+                ts += Vj * vdg
+                a0 = Vj * vij0; a1 = Vj * vij1; a2 = Vj * vij2
+                l00 -= a0 * g0; l01 -= a0 * g1; l02 -= a0 * g2
+                l10 -= a1 * g0; l11 -= a1 * g1; l12 -= a1 * g2
+                l20 -= a2 * g0; l21 -= a2 * g1; l22 -= a2 * g2
+                wv = Vj * mf
+                m00 += wv * xij0 * xij0; m01 += wv * xij0 * xij1; m02 += wv * xij0 * xij2
+                m11 += wv * xij1 * xij1; m12 += wv * xij1 * xij2; m22 += wv * xij2 * xij2
+            if correct:
+                l00, l01, l02, l10, l11, l12, l20, l21, l22 = _sym3_inverse_times(
+                    l00, l01, l02, l10, l11, l12, l20, l21, l22, m00, m01, m02, m11, m12, m22)
+                trl = l00 + l11 + l22
+                dr = -rho[i] * trl
+                ts = -trl
+        else:
+            xi0 = Q[i, 0]; xi1 = Q[i, 1]
+            vi0 = Q[i, 2]; vi1 = Q[i, 3]
+            dr = 0.0; ts = 0.0
+            l00 = 0.0; l01 = 0.0; l10 = 0.0; l11 = 0.0
+            l02 = 0.0; l12 = 0.0; l20 = 0.0; l21 = 0.0; l22 = 0.0
+            m00 = 0.0; m01 = 0.0; m11 = 0.0
+            for k in range(w):
+                j = nbr[i, k]
+                xij0 = xi0 - Q[j, 0]
+                xij1 = xi1 - Q[j, 1]
+                r2 = xij0 * xij0 + xij1 * xij1
+                omq = max(1.0 - math.sqrt(r2) * inv_h, 0.0)
+                mf = kfac * omq * omq                         # -(dW/dr)/r >= 0, 0 beyond h
+                g0 = -xij0 * mf
+                g1 = -xij1 * mf
+                vij0 = vi0 - Q[j, 2]
+                vij1 = vi1 - Q[j, 3]
+                vdg = vij0 * g0 + vij1 * g1
+                Vj = Q[j, 5]
+                dr += Q[j, 4] * vdg
+                ts += Vj * vdg
+                a0 = Vj * vij0
+                a1 = Vj * vij1
+                l00 -= a0 * g0; l01 -= a0 * g1
+                l10 -= a1 * g0; l11 -= a1 * g1
+                wv = Vj * mf
+                m00 += wv * xij0 * xij0; m01 += wv * xij0 * xij1; m11 += wv * xij1 * xij1
+            if correct:
+                if dim < 2:
+                    m11 = 1.0; m01 = 0.0
+                l00, l01, l02, l10, l11, l12, l20, l21, l22 = _sym3_inverse_times(
+                    l00, l01, 0.0, l10, l11, 0.0, 0.0, 0.0, 0.0, m00, m01, 0.0, m11, 0.0, 1.0)
+                trl = l00 + l11
+                dr = -rho[i] * trl
+                ts = -trl
+        L[i, 0, 0] = l00; L[i, 0, 1] = l01; L[i, 0, 2] = l02
+        L[i, 1, 0] = l10; L[i, 1, 1] = l11; L[i, 1, 2] = l12
+        L[i, 2, 0] = l20; L[i, 2, 1] = l21; L[i, 2, 2] = l22
+        drho[i] = dr
+        te_sum[i] = ts
+
+
+@njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
+def advance_particles(L, drho, te_sum, dt, mech, x, v, rho, S, strain, T, plastic, eps_p, mu, nu, yield_stress,
+                      model, nl_a, nl_b, te_coef):
+    """What each particle does with its own velocity gradient l_i: the Jaumann update
+    S += dt [2 mu dev(eps_dot) + S omega^T + omega S] (explicit formulas for the symmetric S)
+    with the model's modulus / J2 return (as ``kernels.solid.update_deviatoric_stress``),
+    strain += dt eps_dot, rho += dt drho/dt, T += dt 3 K alpha T0/(rho c) (-div v), x += dt v.
+    Thermal-only particles only drift. (A separate pass: fused into the pair pass it measured
+    slower, 1.8 vs 1.2 + 0.36 ms on the 171 x 171 scene.)"""
+    n = x.shape[0]
+    for i in prange(n):
+        if mech[i]:
+            l00 = L[i, 0, 0]; l01 = L[i, 0, 1]; l02 = L[i, 0, 2]
+            l10 = L[i, 1, 0]; l11 = L[i, 1, 1]; l12 = L[i, 1, 2]
+            l20 = L[i, 2, 0]; l21 = L[i, 2, 1]; l22 = L[i, 2, 2]
+            e00 = l00; e11 = l11; e22 = l22
+            e01 = 0.5 * (l01 + l10); e02 = 0.5 * (l02 + l20); e12 = 0.5 * (l12 + l21)
+            w01 = 0.5 * (l01 - l10); w02 = 0.5 * (l02 - l20); w12 = 0.5 * (l12 - l21)
+            s00 = S[i, 0, 0]; s11 = S[i, 1, 1]; s22 = S[i, 2, 2]
+            s01 = S[i, 0, 1]; s02 = S[i, 0, 2]; s12 = S[i, 1, 2]
+            m = mu[i]
+            if model[i] == 1:
+                # E(eps) = 2 a eps + b on the signed uniaxial-equivalent strain, floored at 0.05 b
+                g00 = strain[i, 0, 0]; g11 = strain[i, 1, 1]; g22 = strain[i, 2, 2]
+                tr = g00 + g11 + g22
+                d00 = g00 - tr / 3.0; d11 = g11 - tr / 3.0; d22 = g22 - tr / 3.0
+                ss = (d00 * d00 + d11 * d11 + d22 * d22 + strain[i, 0, 1] ** 2 + strain[i, 1, 0] ** 2
+                      + strain[i, 0, 2] ** 2 + strain[i, 2, 0] ** 2 + strain[i, 1, 2] ** 2 + strain[i, 2, 1] ** 2)
+                mag = 1.5 / (1.0 + nu[i]) * math.sqrt(2.0 / 3.0 * ss)
+                e_eff = mag if tr >= 0.0 else -mag
+                Emod = 2.0 * nl_a[i] * e_eff + nl_b[i]
+                if Emod < 0.05 * nl_b[i]:
+                    Emod = 0.05 * nl_b[i]
+                m = Emod / (2.0 * (1.0 + nu[i]))
+            tr3 = (e00 + e11 + e22) / 3.0
+            r00 = 2.0 * m * (e00 - tr3) + 2.0 * (s01 * w01 + s02 * w02)
+            r11 = 2.0 * m * (e11 - tr3) + 2.0 * (-s01 * w01 + s12 * w12)
+            r22 = 2.0 * m * (e22 - tr3) + 2.0 * (-s02 * w02 - s12 * w12)
+            r01 = 2.0 * m * e01 - s00 * w01 + s02 * w12 + w01 * s11 + w02 * s12
+            r02 = 2.0 * m * e02 - s00 * w02 - s01 * w12 + w01 * s12 + w02 * s22
+            r12 = 2.0 * m * e12 - s01 * w02 - s11 * w12 - w01 * s02 + w12 * s22
+            s00 += dt * r00; s11 += dt * r11; s22 += dt * r22
+            s01 += dt * r01; s02 += dt * r02; s12 += dt * r12
+            trs = (s00 + s11 + s22) / 3.0   # keep S exactly deviatoric against round-off drift
+            s00 -= trs; s11 -= trs; s22 -= trs
+            if model[i] == 2:
+                seq = math.sqrt(1.5 * (s00 * s00 + s11 * s11 + s22 * s22
+                                       + 2.0 * (s01 * s01 + s02 * s02 + s12 * s12)))
+                if seq > yield_stress[i]:
+                    scale = yield_stress[i] / seq
+                    s00 *= scale; s11 *= scale; s22 *= scale
+                    s01 *= scale; s02 *= scale; s12 *= scale
+                    eps_p[i] += (seq - yield_stress[i]) / (3.0 * m)
+                    plastic[i] = 1
+            S[i, 0, 0] = s00; S[i, 1, 1] = s11; S[i, 2, 2] = s22
+            S[i, 0, 1] = s01; S[i, 1, 0] = s01
+            S[i, 0, 2] = s02; S[i, 2, 0] = s02
+            S[i, 1, 2] = s12; S[i, 2, 1] = s12
+            strain[i, 0, 0] += dt * e00; strain[i, 1, 1] += dt * e11; strain[i, 2, 2] += dt * e22
+            strain[i, 0, 1] += dt * e01; strain[i, 1, 0] += dt * e01
+            strain[i, 0, 2] += dt * e02; strain[i, 2, 0] += dt * e02
+            strain[i, 1, 2] += dt * e12; strain[i, 2, 1] += dt * e12
+        rho[i] += dt * drho[i]
+        T[i] += dt * te_coef[i] * te_sum[i]
+        x[i, 0] += dt * v[i, 0]
+        x[i, 1] += dt * v[i, 1]
+        x[i, 2] += dt * v[i, 2]
+
+
+@njit(cache=True)
+def leapfrog_step(x, v, rho, S, strain, T, plastic, eps_p, mass, rho0, K, alpha, T0, E, nu, mu, c_v,
+                  yield_stress, model, nl_a, nl_b, mech, nbr, h, dim, correct, beta1, beta2, gamma,
+                  nbar, w_dp, gravity, damping, s_m, fixed_mask, fixed_v, any_fixed, te_coef, dt,
+                  P, Q, acc, drho, L, te_sum):
+    """One leapfrog step of the solid (docs/tmc-sph.md), in place:
+    sigma^n -> a^n -> v^{n+1/2} -> (l, drho, div v) on (x^n, v^{n+1/2}) -> rho, S, T, x at n+1.
+    ``P``, ``Q``: work arrays of MOM_WIDTH_* / KIN_WIDTH_* columns (3D widths when dim = 3)."""
+    wide = dim == 3
+    pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s_m, wide, P)
+    if wide:
+        momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, gravity, damping, s_m,
+                             v, fixed_mask, fixed_v, any_fixed, dt, acc, Q)
+    else:
+        momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, gravity, damping, s_m,
+                             v, fixed_mask, fixed_v, any_fixed, dt, acc, Q)
+    continuity_and_velocity_gradient(Q, rho, nbr, mech, h, dim, correct, L, drho, te_sum)
+    advance_particles(L, drho, te_sum, dt, mech, x, v, rho, S, strain, T, plastic, eps_p, mu, nu, yield_stress,
+                      model, nl_a, nl_b, te_coef)
+
+
+def work_arrays(n: int, dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """The packed rows ``leapfrog_step`` needs for n particles in ``dim`` dimensions."""
+    if dim == 3:
+        return np.zeros((n, MOM_WIDTH_3D)), np.zeros((n, KIN_WIDTH_3D))
+    return np.zeros((n, MOM_WIDTH_2D)), np.zeros((n, KIN_WIDTH_2D))
