@@ -2,7 +2,8 @@
 velocity gradient, momentum; stress update; thermoelastic term) on the paper's 171 x 171
 thermal-deformation scene, 1 and 2 numba threads, heat conduction excluded (it is
 sub-cycled separately and measured by benchmarks/thermal_plate.py). Also times the whole
-2 s scene end to end through the CLI.
+2 s scene end to end through the CLI. The threads' wait policy (sphsolver/_threads.py) is chosen
+at import from the machine's load and recorded in the JSON: benchmark on an idle machine.
 
     .venv/bin/python benchmarks/coupled_step.py --repeats 5 [--scene-run]
 """
@@ -21,6 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from mdsph.config import load_config  # noqa: E402
+from sphsolver import _threads  # noqa: E402
 from sphsolver._threads import set_threads  # noqa: E402
 from sphsolver.coupled import CoupledRunner, initial_state  # noqa: E402
 from sphsolver.particles import build_particles  # noqa: E402
@@ -56,7 +58,8 @@ def main():
     ap.add_argument("--json", type=Path, default=ROOT / "runs" / "benchmarks" / "coupled_step.json")
     args = ap.parse_args()
     out = {"meta": {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": platform.machine(),
-                    "cpus": __import__("os").cpu_count(), "repeats": args.repeats}, "results": {}}
+                    "cpus": __import__("os").cpu_count(), "repeats": args.repeats,
+                    "thread_wait_policy": _threads.WAIT_POLICY}, "results": {}}
     for th in (1, 2):
         runs = [throughput(th) for _ in range(args.repeats)]
         med = statistics.median(r["particle_steps_per_s"] for r in runs)

@@ -74,5 +74,7 @@ def subprocess_env(threads: int, wait_policy: str = "passive") -> dict[str, str]
     env["LD_LIBRARY_PATH"] = str(VENV_LIB) + (os.pathsep + old if old else "")
     env["OMP_NUM_THREADS"] = str(int(threads))
     env["OMP_WAIT_POLICY"] = wait_policy.upper()
+    # the SPH solver's bounded spin (sphsolver/_threads.py) would override the MD run's policy
+    env.pop("GOMP_SPINCOUNT", None)
     env.setdefault("PYTHONUNBUFFERED", "1")
     return env

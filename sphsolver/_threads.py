@@ -1,15 +1,56 @@
 """Threading defaults for numba kernels on small shared machines.
 
-OpenMP's default active wait makes two threads collapse when the other core is busy
-(measured 25x slower on a 2-core box). We ask for a passive wait policy unless the user
-chose one; ``MDSPH_THREADS`` (or NUMBA_NUM_THREADS) caps the thread count.
+numba's OpenMP pool either spins between parallel regions (fast hand-over, but a spinning
+thread steals the core from whatever else runs there) or sleeps (each region then pays a
+wake-up). Measured on the 2-core machine (docs/benchmarks.md, coupled step, 2 threads):
+
+* idle machine: sleeping threads cost ~1.3 ms of wake-ups per coupled step (2.8 ms vs
+  1.5 ms with spinning): two threads were no faster than one;
+* the other core busy (an MD run): spinning made the step 1.7-3x slower (5.7-9.6 ms vs
+  3.0-3.4 ms sleeping); the notes record a 25x collapse with unbounded spinning.
+
+So the policy is chosen when the package is imported, before numba starts its pool:
+``MDSPH_WAIT_POLICY`` = ``auto`` (default) samples the machine's CPU use for 50 ms and
+spins (bounded: ``GOMP_SPINCOUNT`` = 1e6, a few ms, then the threads sleep) only when the
+cores are free, otherwise sleeps (``OMP_WAIT_POLICY=passive``); ``spin`` and ``passive``
+force one. A user's own ``OMP_WAIT_POLICY`` / ``GOMP_SPINCOUNT`` always wins.
+``MDSPH_THREADS`` (or NUMBA_NUM_THREADS) caps the thread count.
 """
 import os
 
-os.environ.setdefault("OMP_WAIT_POLICY", "passive")
-os.environ.setdefault("KMP_BLOCKTIME", "0")
+SPIN_COUNT = "1000000"
+WAIT_POLICY = "user"     # what was chosen: spin / passive / user (set by the environment)
+
+
+def _others_busy(threads: int) -> bool:
+    """True if other processes use more than half a core of the ones our threads need."""
+    try:
+        import psutil
+    except ImportError:  # pragma: no cover - psutil is a dependency
+        return True
+    ncpu = os.cpu_count() or 1
+    used = psutil.cpu_percent(interval=0.05) / 100.0 * ncpu
+    return used > max(0.5, ncpu - threads + 0.5)
+
+
+def _choose_wait_policy() -> str:
+    if "OMP_WAIT_POLICY" in os.environ or "GOMP_SPINCOUNT" in os.environ:
+        return "user"
+    mode = os.environ.get("MDSPH_WAIT_POLICY", "auto").lower()
+    threads = int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1))
+    if mode not in ("auto", "spin", "passive"):
+        mode = "auto"
+    if mode == "passive" or threads <= 1 or (mode == "auto" and _others_busy(threads)):
+        os.environ["OMP_WAIT_POLICY"] = "passive"
+        os.environ.setdefault("KMP_BLOCKTIME", "0")
+        return "passive"
+    os.environ["GOMP_SPINCOUNT"] = SPIN_COUNT
+    return "spin"
+
+
 if "MDSPH_THREADS" in os.environ and "NUMBA_NUM_THREADS" not in os.environ:
     os.environ["NUMBA_NUM_THREADS"] = os.environ["MDSPH_THREADS"]
+WAIT_POLICY = _choose_wait_policy()
 
 
 def set_threads(n: int | None) -> int:

@@ -18,6 +18,7 @@ from mdsph.errors import StabilityLimitError
 from mdsph.progress import info, progress_bar
 
 from . import checkpoint as ckpt
+from . import _threads
 from ._threads import set_threads
 from .analytical import slab_series
 from .kernels.heat import explicit_heat_steps
@@ -233,6 +234,7 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         "particles": ps.n,
         "free_particles": int(np.count_nonzero(~ps.fixed)),
         "threads": threads,
+        "thread_wait_policy": _threads.WAIT_POLICY,
         "integrator": tc.integrator,
         "laplacian": scene.numerics.laplacian,
         "dt_s": stats.get("dt_s", dt_max),

@@ -8,6 +8,7 @@ import numpy as np
 
 from mdsph.progress import info, progress_bar
 
+from . import _threads
 from ._threads import set_threads
 from .coupled import CoupledRunner, energies, initial_state, run_coupled
 from .kernels.solid import von_mises
@@ -108,6 +109,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         "particles": ps.n,
         "mechanical_particles": int(np.count_nonzero(ps.mech)),
         "threads": threads,
+        "thread_wait_policy": _threads.WAIT_POLICY,
         "physics": scene.physics,
         "plane": plane,
         "laplacian": scene.numerics.laplacian,
