@@ -50,6 +50,7 @@ class Metric(StrictModel):
     path: str = Field(description="dotted path into the point's summary.json (list indices as numbers, "
                                   "'*' for every element); prefix 'max:', 'min:', 'mean:', 'sum:', "
                                   "'first:' or 'last:' to aggregate a '*' list")
+    scale: float = Field(1.0, description="multiply the value by this (unit change, e.g. 1e-9 for Pa -> GPa)")
 
 
 class PlotSpec(StrictModel):
@@ -547,7 +548,10 @@ def run_study(cfg: StudyConfig, out_dir: Path, *, study_path: str, quiet: bool =
             missing = []
             for m in metrics:
                 try:
-                    row[m.name] = extract_metric(doc, m.path)
+                    val = extract_metric(doc, m.path)
+                    if m.scale != 1.0 and isinstance(val, (int, float)) and not isinstance(val, bool):
+                        val = val * m.scale
+                    row[m.name] = val
                 except MetricMissing as exc:
                     row[m.name] = None
                     missing.append(str(exc))

@@ -121,6 +121,10 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
     # small-strain slope (first 2% or the whole range) as a convenience number; fitting is the fit stage's job
     lim = grid <= min(0.02, grid.max())
     slope = analysis.linear_slope(grid[lim], mean[lim])[0] if lim.sum() >= 3 else float("nan")
+    seed_slopes = []
+    for e, sg in zip(strains, stresses):   # the same fit per seed: the spread across seeds
+        sel = e <= min(0.02, grid.max())
+        seed_slopes.append(float(analysis.linear_slope(e[sel], sg[sel])[0]) if sel.sum() >= 3 else float("nan"))
     fig, ax = figure()
     for seed, e, s in zip(cfg.seeds, strains, stresses):
         ax.plot(e, s / 1e9, lw=0.6, alpha=0.6, label=f"seed {seed}")
@@ -134,7 +138,9 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
     results = {"n_atoms": n, "timestep_s": cfg.timestep_s, "smoke": cfg.smoke or state.smoke,
                "force_field": state.force_field.describe(), "n_seeds": len(cfg.seeds),
                "strain_rate_per_s": cfg.strain_rate_per_s, "max_strain": float(grid.max()),
-               "small_strain_slope_Pa": slope, "threads": threads, "workers": workers,
+               "small_strain_slope_Pa": slope, "small_strain_slope_seeds_Pa": seed_slopes,
+               "small_strain_slope_seed_std_Pa": float(np.std(seed_slopes, ddof=1)) if len(seed_slopes) > 1 else None,
+               "threads": threads, "workers": workers,
                "katom_steps_per_s": n * cfg.steps * len(cfg.seeds) / wall / 1e3 if wall > 0 else None}
     return {"results": results, "files": [Path(out_dir) / "data.h5", plot], "inputs": state.inputs()}
 
@@ -161,6 +167,8 @@ def run_bulk(cfg: BulkConfig, out_dir: Path, *, quiet: bool = False, force: bool
     ds["/average/volumetric_strain"], ds["/average/pressure"], ds["/average/pressure_std"] = (grid, "1"), (mean, "Pa"), (std, "Pa")
     write_h5(Path(out_dir) / "data.h5", ds, {f"/seeds/seed_{s}": {"seed": s} for s in cfg.seeds})
     k_est = analysis.bulk_modulus_from_pressure(grid, mean) if len(grid) >= 3 else float("nan")
+    k_seeds = [float(analysis.bulk_modulus_from_pressure(e, p)) if len(e) >= 3 else float("nan")
+               for e, p in zip(strains, press)]
     fig, ax = figure()
     for seed, e, p in zip(cfg.seeds, strains, press):
         ax.plot(e, p / 1e9, lw=0.6, alpha=0.6, label=f"seed {seed}")
@@ -175,6 +183,8 @@ def run_bulk(cfg: BulkConfig, out_dir: Path, *, quiet: bool = False, force: bool
                "force_field": state.force_field.describe(), "n_seeds": len(cfg.seeds),
                "strain_rate_per_s": cfg.strain_rate_per_s, "steps": steps,
                "max_volumetric_strain": float(grid.max()), "bulk_modulus_linear_Pa": k_est,
+               "bulk_modulus_seeds_Pa": k_seeds,
+               "bulk_modulus_seed_std_Pa": float(np.std(k_seeds, ddof=1)) if len(k_seeds) > 1 else None,
                "threads": threads, "workers": workers,
                "katom_steps_per_s": n * steps * len(cfg.seeds) / wall / 1e3 if wall > 0 else None}
     return {"results": results, "files": [Path(out_dir) / "data.h5", plot], "inputs": state.inputs()}
