@@ -27,6 +27,8 @@ class ReaxFF(StrictModel):
     qeq_cutoff_m: float = Field(10e-10, gt=0, description="QEq cutoff")
     qeq_tolerance: float = Field(1e-6, gt=0, description="QEq convergence tolerance")
     neighbor_skin_m: float = Field(2e-10, gt=0)
+    safezone: float = Field(1.6, ge=1.0, description="ReaxFF memory margin for neighbour/bond lists (LAMMPS default 1.2; raise it when a run compresses the box several-fold)")
+    mincap: int = Field(100, ge=1, description="ReaxFF minimum list capacity per atom (LAMMPS default 50)")
 
     @field_validator("elements")
     @classmethod
@@ -92,7 +94,9 @@ def setup_commands(ff: ReaxFF | LennardJones) -> list[str]:
             raise ConfigError(f"force_field.file: {path} not found (ReaxFF parameter file)")
         lg = ff.lgvdw if ff.lgvdw is not None else ".lg" in path.name
         return [
-            f"pair_style reaxff NULL checkqeq yes{' lgvdw yes' if lg else ''}",
+            # safezone/mincap above LAMMPS's 1.2/50: a 396-atom unit compressed at 30 katm ran out of
+            # far-neighbour space ('ran out of space on far_nbrs') with the defaults
+            f"pair_style reaxff NULL checkqeq yes{' lgvdw yes' if lg else ''} safezone {ff.safezone:g} mincap {ff.mincap:d}",
             f"pair_coeff * * {path} {' '.join(ff.elements)}",
             f"neighbor {ff.neighbor_skin_m / ANGSTROM:g} bin",
             "neigh_modify every 1 delay 0 check yes",
@@ -116,3 +120,7 @@ def type_masses(ff: ReaxFF | LennardJones) -> list[float]:
         except KeyError as exc:
             raise ConfigError(f"force_field.elements: no mass known for element {exc.args[0]!r}") from None
     return [ff.mass_gmol]
+
+
+#: ReaxFF list-memory margins: they change no physics, so resuming with other values is allowed
+MEMORY_KEYS = {"safezone", "mincap"}

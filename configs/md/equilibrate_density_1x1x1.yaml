@@ -10,6 +10,8 @@ structure:
   initial_density_kg_m3: 400
 force_field:
   kind: reaxff
+  safezone: 4.0     # the box shrinks ~4x in volume under 30 katm: list memory must grow with it
+  mincap: 400
 minimize:
   maxiter: 200
   maxeval: 2000

@@ -21,7 +21,7 @@ from mdsph.progress import info, progress_bar
 
 from .. import analysis, scripts
 from ..engine import read_thermo, run_input
-from ..forcefield import ForceField, ReaxFF
+from ..forcefield import MEMORY_KEYS, ForceField, ReaxFF
 from ..settings import RunSettings, choose_threads
 from ..structure import Structure, build_structure, replicate_of
 from ..units import ANGSTROM, ATM, FS, G_PER_CM3, GRAM_PER_MOL
@@ -139,7 +139,7 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
             logs = sorted(work.glob(f"seg{k}.p*.log"), key=lambda p: int(p.name.split(".p")[1].split(".")[0]))
             spec_path = work / f"seg{k}.spec.json"
             spec = {"segment": seg.model_dump(mode="json"), "begin": begin,
-                    "start": "min" if k == 0 else f"seg{k - 1}", "force_field": ff.model_dump(mode="json")}
+                    "start": "min" if k == 0 else f"seg{k - 1}", "force_field": ff.model_dump(mode="json", exclude=MEMORY_KEYS)}
             if done.exists() and spec_path.exists() and json.loads(spec_path.read_text()) != spec:
                 raise ConfigError(
                     f"{config_path}: key 'segments.{k}': {out_dir / 'work'} holds segment {k} ({seg.name}) made "
