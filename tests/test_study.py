@@ -24,7 +24,7 @@ def study_doc(**kw):
         "linked": [["resolution.dx", "resolution.h"]],
         "metrics": [{"name": "err_100s_K", "path": ERR},
                     {"name": "err_max_K", "path": "max:results.errors_vs_reference.axis.*.max_abs_temperature_error_K"},
-                    "results.steps"],
+                    "results.steps", {"name": "err_100s_mK", "path": ERR, "scale": 1e3}],
         "plots": [{"x": "wall_time_s", "y": "err_100s_K", "logy": True}],
     }
     doc.update(kw)
@@ -108,6 +108,7 @@ def test_study_table_equals_point_summaries_and_resume_skips_done_points(tmp_pat
         assert float(row["err_100s_K"]) == errs[1]["max_abs_temperature_error_K"]
         assert float(row["err_max_K"]) == max(e["max_abs_temperature_error_K"] for e in errs)
         assert int(row["results.steps"]) == s["results"]["steps"]
+        assert float(row["err_100s_mK"]) == pytest.approx(1e3 * errs[1]["max_abs_temperature_error_K"], rel=1e-12)
         assert float(row["wall_time_s"]) == s["wall_time_s"]
         assert float(row["point_wall_s"]) >= s["wall_time_s"]
     # corrected beats paper at the same resolution (a sanity check that rows are not shuffled)
