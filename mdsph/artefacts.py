@@ -42,7 +42,7 @@ SCHEMA_VERSIONS: dict[str, int] = {
     "mdsph.fit": 1,
     "mdsph.material_card": 1,
     "mdsph.fdm": 1,
-    "mdsph.checkpoint": 1,
+    "mdsph.checkpoint": 2,   # 2: separate heat neighbour list (nbr_h, cnt_h)
     "mdsph.insulation_report": 1,
     "mdsph.study": 1,
 }

@@ -152,29 +152,48 @@ class CoupledRunner:
 
     # ---------------------------------------------------------------- neighbours
     def rebuild(self, st: CoupledState):
+        """Mechanics neighbour list (radius h + skin, mechanical particles only: thermal-only
+        neighbours contribute nothing to the solid's sums, and a finely resolved thermal-only
+        body must not widen the mechanical pair loops), then the heat operator."""
         ps = self.ps
-        self.nbr, self.cnt = build_neighbour_slots(st.x[:, :ps.dim], ps.h + self.skin)
+        x = st.x[:, :ps.dim]
+        if ps.mech.all():
+            self.nbr, self.cnt = build_neighbour_slots(x, ps.h + self.skin)
+        else:
+            idx = np.flatnonzero(ps.mech).astype(np.int32)
+            sub, cnt_sub = build_neighbour_slots(x[idx], ps.h + self.skin) if idx.size else (
+                np.zeros((0, 1), np.int32), np.zeros(0, np.int32))
+            width = max(int(sub.shape[1]), 1)
+            self.nbr = np.repeat(np.arange(ps.n, dtype=np.int32)[:, None], width, axis=1)
+            self.cnt = np.zeros(ps.n, np.int32)
+            if idx.size:
+                self.nbr[idx, :sub.shape[1]] = idx[sub]
+                self.cnt[idx] = cnt_sub
         self.x_build = st.x.copy()
         self.rebuilds += 1
         self._check_pairs(st)
-        self.rebuild_heat(st)
+        if self.numerics.heat_configuration != "reference" or getattr(self, "a_heat", None) is None:
+            self.rebuild_heat(st)
 
     def rebuild_heat(self, st: CoupledState):
-        """Conduction pair coefficients on the reference (initial) or current configuration."""
+        """Conduction pair coefficients on the reference (initial, built once) or the current
+        configuration, on their own neighbour list: all particles, pairs within
+        h_ij = (h_i + h_j)/2 (per-body resolutions)."""
         ps = self.ps
         if self.numerics.heat_configuration == "reference":
             x, rho = self.x0, self.rho0
         else:
             x, rho = st.x, st.rho
+        self.nbr_h, self.cnt_h = build_neighbour_slots(x[:, :ps.dim], ps.h_p)
         vol = self.mass / rho
         if self.laplacian == "corrected":
-            F = conduction_pair_factors(x, self.nbr, self.cnt, vol, ps.h, ps.dim)
-            corr, _ = laplacian_correction(x, self.nbr, self.cnt, F, ps.dim)
+            F = conduction_pair_factors(x, self.nbr_h, self.cnt_h, vol, ps.h_p, ps.dim)
+            corr, _ = laplacian_correction(x, self.nbr_h, self.cnt_h, F, ps.dim)
         else:
-            corr = np.ones(self.nbr.shape)
-        self.a_heat = np.zeros(self.nbr.shape)
-        conduction_rate_moving(x, rho, self.mass, ps.k, ps.c, ps.fixed, corr, self.nbr, self.cnt,
-                               ps.h, ps.dim, self.a_heat)
+            corr = np.ones(self.nbr_h.shape)
+        self.a_heat = np.zeros(self.nbr_h.shape)
+        conduction_rate_moving(x, rho, self.mass, ps.k, ps.c, ps.fixed, corr, self.nbr_h, self.cnt_h,
+                               ps.h_p, ps.dim, self.a_heat)
         self.x_heat = st.x.copy()
         self.heat_rebuilds += 1
 
@@ -237,7 +256,7 @@ class CoupledRunner:
         st.heat_clock += dt
         if st.heat_clock >= heat_dt_max * (1 - 1e-9) or force_heat:
             nsub = max(1, int(math.ceil(st.heat_clock / heat_dt_max - 1e-9)))
-            explicit_heat_steps(st.T, self.work, self.nbr, self.cnt, self.a_heat, self.sources_rate,
+            explicit_heat_steps(st.T, self.work, self.nbr_h, self.cnt_h, self.a_heat, self.sources_rate,
                                 st.heat_clock / nsub, nsub)
             self.heat_substeps += nsub
             st.heat_clock = 0.0
@@ -280,7 +299,7 @@ class CoupledRunner:
             raise InstabilityError(f"unstable at step {st.step}: density {st.rho[i]:.3g} <= 0 at particle {i}")
 
 
-RUNNER_ARRAYS = ("nbr", "cnt", "a_heat", "x_build", "x_heat")
+RUNNER_ARRAYS = ("nbr", "cnt", "nbr_h", "cnt_h", "a_heat", "x_build", "x_heat")
 
 
 def checkpoint_arrays(runner: CoupledRunner, st: CoupledState) -> dict:

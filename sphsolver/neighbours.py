@@ -1,7 +1,8 @@
 """Cell-list neighbour search (numba), output as fixed-width neighbour slots.
 
 ``build_neighbour_slots(x, radius)`` returns ``(nbr, cnt)``: ``nbr[i, :cnt[i]]`` are the
-indices j != i with |x_i - x_j| < radius, in increasing j order; slots past ``cnt[i]`` hold
+indices j != i with |x_i - x_j| < radius (a per-particle radius array: < (r_i + r_j)/2, the
+symmetric pair support of mixed resolutions), in increasing j order; slots past ``cnt[i]`` hold
 ``i`` itself. Fixed-width slots let the
 physics kernels run gather loops (one particle per thread, no atomics), which measured
 faster than symmetric pair loops under prange.
@@ -35,7 +36,6 @@ def _cell_coords(x3, lo, inv_cell, ncell):
 def _count_or_fill(x3, radius, lo, inv_cell, ncell, order, cell_start, cell_end, cid,
                    fill, nbr, cnt):
     n = x3.shape[0]
-    r2max = radius * radius
     for i in prange(n):
         # cell coordinates of i
         ci = cid[i]
@@ -63,7 +63,8 @@ def _count_or_fill(x3, radius, lo, inv_cell, ncell, order, cell_start, cell_end,
                         d0 = x3[i, 0] - x3[j, 0]
                         d1 = x3[i, 1] - x3[j, 1]
                         d2 = x3[i, 2] - x3[j, 2]
-                        if d0 * d0 + d1 * d1 + d2 * d2 < r2max:
+                        rij = 0.5 * (radius[i] + radius[j])
+                        if d0 * d0 + d1 * d1 + d2 * d2 < rij * rij:
                             if fill:
                                 nbr[i, c] = j
                             c += 1
@@ -79,17 +80,25 @@ def _count_or_fill(x3, radius, lo, inv_cell, ncell, order, cell_start, cell_end,
                 nbr[i, b + 1] = v
 
 
-def build_neighbour_slots(x: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """All pairs closer than ``radius`` [m]. ``x``: (N, dim) positions, dim 1..3."""
+def pair_radius_array(radius, n: int) -> np.ndarray:
+    """A scalar radius or support [m] as the per-particle (N,) array the kernels take."""
+    r = np.asarray(radius, dtype=np.float64)
+    return np.full(n, float(r)) if r.ndim == 0 else np.ascontiguousarray(r)
+
+
+def build_neighbour_slots(x: np.ndarray, radius) -> tuple[np.ndarray, np.ndarray]:
+    """All pairs closer than ``radius`` [m] (scalar, or per particle: closer than the mean of
+    the two radii). ``x``: (N, dim) positions, dim 1..3."""
     x = np.ascontiguousarray(x, dtype=np.float64)
     n, dim = x.shape
+    rad = pair_radius_array(radius, n)
     x3 = np.zeros((n, 3))
     x3[:, :dim] = x
     if n == 0:
         return np.zeros((0, 0), np.int32), np.zeros(0, np.int32)
     lo = x3.min(axis=0) - 1e-12
     hi = x3.max(axis=0)
-    cell = float(radius)
+    cell = float(rad.max())
     ncell = np.maximum(1, np.floor((hi - lo) / cell).astype(np.int64) + 1)
     # cap the cell count for very sparse sets: grow the cell size instead
     while ncell.prod() > 8 * n + 64:
@@ -104,12 +113,12 @@ def build_neighbour_slots(x: np.ndarray, radius: float) -> tuple[np.ndarray, np.
     cnt = np.zeros(n, dtype=np.int32)
     dummy = np.zeros((1, 1), dtype=np.int32)
     # cells larger than radius still only need the 3^d stencil (cell >= radius)
-    _count_or_fill(x3, radius, lo, 1.0 / cell, ncell, order, cell_start, cell_end, cid,
+    _count_or_fill(x3, rad, lo, 1.0 / cell, ncell, order, cell_start, cell_end, cid,
                    False, dummy, cnt)
     width = max(int(cnt.max()), 1)
     # unused slots point at the particle itself: a gather loop over the full width then adds
     # a_ii (T_i - T_i) = 0, so hot loops can run a fixed trip count (vectorisable)
     nbr = np.repeat(np.arange(n, dtype=np.int32)[:, None], width, axis=1)
-    _count_or_fill(x3, radius, lo, 1.0 / cell, ncell, order, cell_start, cell_end, cid,
+    _count_or_fill(x3, rad, lo, 1.0 / cell, ncell, order, cell_start, cell_end, cid,
                    True, nbr, cnt)
     return nbr, cnt

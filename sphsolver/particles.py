@@ -75,6 +75,18 @@ class ParticleSet:
     v_fixed_mask: np.ndarray | None = None  # (N, dim) bool: component prescribed
     v_fixed: np.ndarray | None = None       # (N, dim) prescribed velocity [m/s]
     mass_scaling: float = 1.0
+    dx_p: np.ndarray | None = None          # (N,) particle spacing of each particle's body [m]
+    h_p: np.ndarray | None = None           # (N,) support radius h_over_dx x dx_p [m]
+
+    def __post_init__(self):
+        if self.dx_p is None:
+            self.dx_p = np.full(self.x.shape[0], float(self.dx))
+        if self.h_p is None:
+            self.h_p = np.full(self.x.shape[0], float(self.h))
+
+    @property
+    def mixed_resolution(self) -> bool:
+        return bool(np.any(self.dx_p != self.dx))
 
     @property
     def n(self) -> int:
@@ -115,7 +127,9 @@ def resolve_material(name: str, mat, scene_path: Path | None) -> ResolvedMateria
 
 
 def _select_region(region: Region, x, body_id, body_names, dx, dim):
-    tol = 1e-6 * dx
+    """``dx``: scalar or per-particle spacing (a side region's layers are layers of that body)."""
+    dx = np.asarray(dx, dtype=float)
+    tol = 1e-6 * float(dx.min())
     if region.box is not None:
         lo = np.asarray(region.box.lower) - tol
         hi = np.asarray(region.box.upper) + tol
@@ -124,7 +138,7 @@ def _select_region(region: Region, x, body_id, body_names, dx, dim):
     axis = "xyz".index(region.side[0])
     inb = body_id == b
     coord = x[:, axis]
-    depth = (region.layers - 0.5) * dx
+    depth = (region.layers - 0.5) * (float(dx[inb].min()) if dx.ndim else float(dx))
     if region.side.endswith("min"):
         edge = coord[inb].min()
         return inb & (coord <= edge + depth)
@@ -150,27 +164,38 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ConfigError(f"{where}: key 'materials.{m.name}.{key}': got {v!r}; must be a positive number")
 
-    xs, bid, mid, tinit, tref = [], [], [], [], []
+    xs, bid, mid, tinit, tref, dxs = [], [], [], [], [], []
     for b_i, body in enumerate(scene.bodies):
-        flat = [ax for ax, lo, hi in zip("xyz", body.box.lower, body.box.upper) if hi - lo < dx * (1 - 1e-6)]
+        dx_b = dx
+        if body.dx is not None:
+            body_physics = body.physics if body.physics is not None else scene.physics
+            if "mechanical" in scene.physics and "mechanical" in body_physics and body.dx != dx:
+                raise ConfigError(f"{where}: key 'bodies.{b_i}.dx': got {body.dx:g} for body '{body.name}', which "
+                                  f"solves mechanics; a body's own spacing is allowed only for thermal-only bodies "
+                                  f"(physics: [thermal]); mechanical bodies use resolution.dx = {dx:g}")
+            dx_b = float(body.dx)
+        flat = [ax for ax, lo, hi in zip("xyz", body.box.lower, body.box.upper) if hi - lo < dx_b * (1 - 1e-6)]
         if flat:
             raise ConfigError(f"{where}: key 'bodies.{b_i}.box': body '{body.name}' is thinner than one particle "
                               f"spacing along {', '.join(flat)} (lower {body.box.lower}, upper {body.box.upper}, "
-                              f"dx {dx:g}); a body needs at least two particles along every axis")
-        pts = _lattice(body.box.lower, body.box.upper, dx, body.exclude_upper)
+                              f"dx {dx_b:g}); a body needs at least two particles along every axis")
+        pts = _lattice(body.box.lower, body.box.upper, dx_b, body.exclude_upper)
         if pts.shape[0] == 0:
             raise ConfigError(f"{where}: key 'bodies.{b_i}.box': body '{body.name}' holds no particle")
         xs.append(pts)
         n = pts.shape[0]
+        dxs.append(np.full(n, dx_b))
         bid.append(np.full(n, b_i))
         mid.append(np.full(n, mat_names.index(body.material)))
         tinit.append(np.full(n, body.initial_temperature))
         tref.append(np.full(n, body.reference_temperature or body.initial_temperature))
     x = np.concatenate(xs)
+    dx_p = np.concatenate(dxs)
+    h_p = dx_p * (h / dx)
     body_id = np.concatenate(bid).astype(np.int32)
     material_id = np.concatenate(mid).astype(np.int32)
     if len(scene.bodies) > 1:
-        pairs = cKDTree(x).query_pairs(0.5 * dx, output_type="ndarray")
+        pairs = cKDTree(x).query_pairs(0.5 * float(dx_p.min()), output_type="ndarray")
         clash = pairs[body_id[pairs[:, 0]] != body_id[pairs[:, 1]]] if len(pairs) else pairs
         if len(clash):
             a, b = body_id[clash[0, 0]], body_id[clash[0, 1]]
@@ -185,14 +210,14 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
     K = np.array([materials[m].bulk_modulus if materials[m].bulk_modulus is not None else np.nan
                   for m in range(len(materials))])[material_id]
     alpha = np.array([materials[m].get("thermal_expansion", np.nan) for m in range(len(materials))])[material_id]
-    vol = np.full(n, dx ** dim)
+    vol = dx_p ** dim
 
     fixed = np.zeros(n, dtype=bool)
     T_fixed = np.full(n, np.nan)
     T_init = np.concatenate(tinit)
     body_names = [b.name for b in scene.bodies]
     for i_b, tb in enumerate(scene.temperature_boundaries):
-        sel = _select_region(tb.region, x, body_id, body_names, dx, dim)
+        sel = _select_region(tb.region, x, body_id, body_names, dx_p, dim)
         if not sel.any():
             raise ConfigError(f"{where}: key 'temperature_boundaries.{i_b}.region': boundary '{tb.name}' "
                               f"selects no particle (check the box or side against the bodies)")
@@ -201,7 +226,7 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
     T_init = np.where(fixed, T_fixed, T_init)
 
     ps = ParticleSet(dim, dx, h, x, vol, rho, c, k, body_id, material_id, T_init,
-                     np.concatenate(tref), fixed, T_fixed, K, alpha, body_names, materials)
+                     np.concatenate(tref), fixed, T_fixed, K, alpha, body_names, materials, dx_p=dx_p, h_p=h_p)
     if "mechanical" in scene.physics:
         _mechanics(scene, ps, where)
     lo, hi = x.min(axis=0), x.max(axis=0)
@@ -210,7 +235,7 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
             pt = np.asarray(p.point, dtype=float)
             dist = np.linalg.norm(x - pt, axis=1)
             j = int(np.argmin(dist))
-            if dist[j] > dx * 1.0 + 1e-12:
+            if dist[j] > dx_p[j] * 1.0 + 1e-12:
                 raise ConfigError(f"{where}: key 'probes.{i_p}.point': {p.point} is outside the bodies "
                                   f"(nearest particle {dist[j]:.3g} m away; domain {lo.tolist()}..{hi.tolist()})")
             ps.probes[p.name] = (np.array([j]), np.array([0.0]))
@@ -223,7 +248,7 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
             raise ConfigError(f"{where}: key 'probes.{i_p}': start and end coincide")
         s = (x - a) @ ab / L
         perp = np.linalg.norm((x - a) - np.outer(s, ab / L), axis=1)
-        tol = p.tolerance if p.tolerance is not None else 0.5 * dx
+        tol = p.tolerance if p.tolerance is not None else 0.5 * dx_p
         sel = np.nonzero((perp <= tol + 1e-12 * dx) & (s >= -1e-9) & (s <= L + 1e-9))[0]
         if sel.size == 0:
             raise ConfigError(f"{where}: key 'probes.{i_p}': line probe '{p.name}' from {p.start} to {p.end} "
@@ -303,7 +328,7 @@ def _mechanics(scene: Scene, ps: ParticleSet, where: str) -> None:
     mask = np.zeros((n, dim), dtype=bool)
     vals = np.zeros((n, dim))
     for i_b, vb in enumerate(scene.velocity_boundaries):
-        sel = _select_region(vb.region, ps.x, ps.body_id, ps.body_names, ps.dx, dim) & mech
+        sel = _select_region(vb.region, ps.x, ps.body_id, ps.body_names, ps.dx_p, dim) & mech
         if not sel.any():
             raise ConfigError(f"{where}: key 'velocity_boundaries.{i_b}.region': boundary '{vb.name}' "
                               f"selects no mechanical particle")

@@ -81,6 +81,10 @@ class Body(StrictModel):
     physics: Optional[list[Literal["thermal", "mechanical"]]] = Field(
         None, description="physics solved on this body (default: the scene's physics); e.g. [thermal] for an insulating layer")
     initial_velocity: Optional[list[float]] = Field(None, description="initial velocity [m/s]")
+    dx: Optional[PositiveFloat] = Field(
+        None, description="this body's particle spacing [m] (default resolution.dx), for thermal-only bodies: a "
+                          "finer lattice where a steep temperature front needs it (support h = h_over_dx x dx; "
+                          "pairs across bodies use h_ij = (h_i + h_j)/2)")
 
 
 class Region(StrictModel):

@@ -68,8 +68,8 @@ class ThermalOperator:
 
 
 def build_thermal_operator(ps: ParticleSet, sources: list, laplacian: str = "corrected") -> ThermalOperator:
-    nbr, cnt = build_neighbour_slots(ps.x, ps.h)
-    F = conduction_pair_factors(ps.x, nbr, cnt, ps.vol, ps.h, ps.dim)
+    nbr, cnt = build_neighbour_slots(ps.x, ps.h_p)      # per-body supports: pairs within (h_i + h_j)/2
+    F = conduction_pair_factors(ps.x, nbr, cnt, ps.vol, ps.h_p, ps.dim)
     if laplacian == "corrected":
         corr, status = laplacian_correction(ps.x, nbr, cnt, F, ps.dim)
         # fixed particles do not evolve; their fallback does not matter

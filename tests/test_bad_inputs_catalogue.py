@@ -272,6 +272,9 @@ CASES = [
     Case("simulate/overlapping-bodies", lambda c: _set_plate(c, lambda d: d["bodies"].append(
         {**d["bodies"][0], "name": "patch", "box": {"lower": [0.5, 0.1], "upper": [1.0, 0.3]}})),
          ["scene.yaml", "bodies", "'plate' and 'patch' overlap"]),
+    Case("simulate/own-dx-on-a-mechanical-body", lambda c: [
+        "simulate", CONFIGS / "sph" / "aluminium_polyimide_plate.yaml", "--out", c.out, "--set", "bodies.1.dx=0.001"],
+         ["aluminium_polyimide_plate.yaml", "bodies.1.dx", "0.001", "solves mechanics", "thermal-only"]),
     Case("simulate/body-mismatched-box", lambda c: _set_plate(c, lambda d: d["bodies"][0].update(box={"lower": [0.0, 0.0], "upper": [2.0]})),
          ["scene.yaml", "bodies.0.box", "same number of coordinates"]),
     Case("simulate/body-of-zero-size", lambda c: _set_plate(c, _zero_body),

@@ -66,3 +66,20 @@ def test_default_settings_stay_quasi_static(study):
     s = json.loads((study / "aluminium_plate" / "summary.json").read_text())["results"]
     assert s["max_kinetic_to_strain_energy"] < 1e-3
     assert s["mass_scaling"] == 100.0
+
+
+def test_insulated_plate_with_a_fine_polyimide_body_within_1K_everywhere(study, tmp_path):
+    """Per-body resolution: the thermal-only polyimide at dx = 0.625 mm (its 1 mm diffusion
+    length resolved), the aluminium at 2.5 mm, pairs across the interface on (h_i + h_j)/2.
+    The whole midline, hot face included, within the issue's 1 K of the fine FDM at 5 and 10 s
+    (uniform 2.5 mm: 5.5 K at 5 s; uniform 0.625 mm: 0.38 K, docs/insulation.md)."""
+    out = tmp_path / "mixed"
+    r = run_mdsph("simulate", CONFIGS / "sph" / "aluminium_polyimide_plate.yaml", "--out", out, "--quiet",
+                  "--set", "physics=[thermal]", "--set", "bodies.0.physics=null", "--set", "bodies.0.dx=0.000625",
+                  "--set", "time.end=10", "--set", "time.outputs=[5.0, 10.0]", "--set", "output_vtu=false")
+    assert r.returncode == 0, r.stderr
+    for t in (5.0, 10.0):
+        xs, Ts = probe_temperature(out, "midline", t)
+        xf, Tf = fdm_profile(study / "fdm_aluminium_polyimide_bar_fine", t)
+        assert np.sum(xs < 0.05) == 80                      # the probe sees the fine lattice
+        assert np.max(np.abs(Ts - np.interp(xs, xf, Tf))) <= 1.0

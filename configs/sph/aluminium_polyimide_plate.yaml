@@ -2,7 +2,8 @@
 # 0.05 m is superelastic polyimide from a material card (default the paper's card; select our
 # MD-derived card with --set materials.polyimide.card=runs/fit/.../card.json), solved
 # thermally only as the paper does. The polyimide is not mass-scaled (mass scaling applies
-# to mechanical bodies). T0 = 404 K as for the bare plate.
+# to mechanical bodies). T0 = 404 K as for the bare plate. Resolution (docs/insulation.md): the
+# aluminium at dx = 2.5 mm, the thermal-only polyimide on its own 0.625 mm lattice.
 name: aluminium_polyimide_plate
 dimension: 2
 resolution: {dx: 0.0025, h_over_dx: 1.8}
@@ -15,6 +16,7 @@ bodies:
     material: polyimide
     box: {lower: [0.0, 0.0], upper: [0.05, 0.125]}
     exclude_upper: [true, false]
+    dx: 0.000625                 # own, finer lattice (thermal-only body): resolves the 1 mm diffusion length at the 500 K face
     initial_temperature: 404.0
     reference_temperature: 404.0
     physics: [thermal]

@@ -27,7 +27,8 @@ from .lucy import lucy_minus_dwdr_over_r, lucy_w
 
 @njit(cache=True, parallel=True, fastmath=True)
 def conduction_pair_factors(x, nbr, cnt, vol, h, dim):
-    """Plain Laplacian weights F_ij = 2 V_j (-dW/dr)/r_ij [1/m^2] (>= 0)."""
+    """Plain Laplacian weights F_ij = 2 V_j (-dW/dr)/r_ij [1/m^2] (>= 0); ``h``: per-particle
+    support (N,), pairs use h_ij = (h_i + h_j)/2 (one value everywhere at uniform resolution)."""
     n, width = nbr.shape
     F = np.zeros((n, width))
     for i in prange(n):
@@ -37,7 +38,7 @@ def conduction_pair_factors(x, nbr, cnt, vol, h, dim):
             for d in range(dim):
                 dd = x[i, d] - x[j, d]
                 r2 += dd * dd
-            F[i, k] = 2.0 * vol[j] * lucy_minus_dwdr_over_r(math.sqrt(r2), h, dim)
+            F[i, k] = 2.0 * vol[j] * lucy_minus_dwdr_over_r(math.sqrt(r2), 0.5 * (h[i] + h[j]), dim)
     return F
 
 

@@ -294,7 +294,8 @@ def cauchy_stress(S, rho, rho0, K, alpha, T, T0, mech, p, sigma, sigma_th):
 def conduction_rate_moving(x, rho, mass, k, c, fixed, corr, nbr, cnt, h, dim, out):
     """Heat conduction dT/dt on current positions/densities (paper discrete heat equation):
     1/(rho_i c_i) sum_j 2 V_j k_ij (-W'/r) g_ij (T_j - T_i) -- returns the pair coefficients
-    a_ij in ``out`` (N, K) so that sub-steps can reuse them."""
+    a_ij in ``out`` (N, K) so that sub-steps can reuse them. ``h``: per-particle support (N,),
+    pairs use h_ij = (h_i + h_j)/2."""
     n = x.shape[0]
     for i in prange(n):
         if fixed[i]:
@@ -311,10 +312,11 @@ def conduction_rate_moving(x, rho, mass, k, c, fixed, corr, nbr, cnt, h, dim, ou
                 dd = x[i, d] - x[j, d]
                 r2 += dd * dd
             r = math.sqrt(r2)
-            if r >= h:
+            hij = 0.5 * (h[i] + h[j])
+            if r >= hij:
                 continue
             kij = 2.0 * k[i] * k[j] / (k[i] + k[j])
-            out[i, kk] = 2.0 * (mass[j] / rho[j]) * kij * lucy_minus_dwdr_over_r(r, h, dim) * corr[i, kk] * inv
+            out[i, kk] = 2.0 * (mass[j] / rho[j]) * kij * lucy_minus_dwdr_over_r(r, hij, dim) * corr[i, kk] * inv
 
 
 @njit(cache=True, parallel=True, fastmath=True)
