@@ -17,6 +17,10 @@ Why it is faster (docs/benchmarks.md, "coupled step"):
   switch v_ij.x_ij < 0 is min(v_ij.x_ij, 0). LLVM then vectorises the loops (AVX gathers).
 * **2D/1D kernels without the z components** (plane strain: sigma_zz, sigma_xz, sigma_yz do
   not enter the in-plane momentum; l has no z row or column), a general 3D kernel.
+* **Thermal-only particles are skipped**: their rows of the packed arrays, accelerations,
+  velocity gradients and rates are never written and must start zeroed (``work_arrays``,
+  the runner's arrays); zero mass and volume rows are what a neighbour list that includes
+  them reads. (Their velocity is zero: only the drift x += dt v runs for them.)
 * **Fusion.** EOS, thermal stress and wave speed are computed while packing; the kick and
   the kinematics rows are the tail of the momentum pass; the Jaumann stress update (explicit formulas for the symmetric
   S), the density, thermoelastic temperature and position updates are the tail of the
@@ -46,7 +50,9 @@ def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s
     ``wide`` False: the 2D layout (MOM_WIDTH_2D), True: 3D (MOM_WIDTH_3D)."""
     n = x.shape[0]
     for i in prange(n):
-        if mech[i] and rho[i] > 0.0:
+        if not mech[i]:
+            continue            # thermal-only rows stay zero (m = 0: no contribution)
+        if rho[i] > 0.0:
             ri2 = 1.0 / (rho[i] * rho[i])
             p = K[i] * (rho[i] / rho0[i] - 1.0)
             te = 3.0 * K[i] * alpha[i]
@@ -104,6 +110,8 @@ def momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
     b2 = beta2 * s_m
     use_ap = gamma > 0.0
     for i in prange(n):
+        if not mech[i]:
+            continue            # thermal-only: acc, v and the Q row stay zero
         a0 = 0.0
         a1 = 0.0
         if mech[i]:
@@ -186,6 +194,8 @@ def momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
     b2 = beta2 * s_m
     use_ap = gamma > 0.0
     for i in prange(n):
+        if not mech[i]:
+            continue            # thermal-only: acc, v and the Q row stay zero
         a0 = 0.0
         a1 = 0.0
         a2 = 0.0
@@ -301,12 +311,7 @@ def continuity_and_velocity_gradient(Q, rho, nbr, mech, h, dim, correct, L, drho
     inv_h = 1.0 / h
     for i in prange(n):
         if not mech[i]:
-            for a in range(3):
-                for b in range(3):
-                    L[i, a, b] = 0.0
-            drho[i] = 0.0
-            te_sum[i] = 0.0
-            continue
+            continue            # thermal-only: l, drho/dt, div v stay zero
         if dim == 3:
             xi0 = Q[i, 0]; xi1 = Q[i, 1]; xi2 = Q[i, 2]
             vi0 = Q[i, 3]; vi1 = Q[i, 4]; vi2 = Q[i, 5]

@@ -53,6 +53,9 @@ def body(dim, seed, model_mix, thermal_only):
                  plastic=np.zeros(n, np.int8), eps_p=np.zeros(n))
     fixed_mask = np.zeros((n, 3), bool)
     fixed_mask[:5, 0] = True
+    # as sphsolver.particles sets them: thermal-only particles neither move nor carry a BC
+    fixed_mask[~mech] = False
+    v[~mech] = 0.0
     fixed_v = np.zeros((n, 3)); fixed_v[:5, 0] = 0.01
     w_dp = lucy_w(dx, h, dim)
     par = dict(mass=rho * dx ** dim, rho0=np.full(n, 1000.0), K=np.where(mech, K, 0.0), alpha=np.full(n, 1e-4),
