@@ -85,10 +85,6 @@ class ParticleSet:
             self.h_p = np.full(self.x.shape[0], float(self.h))
 
     @property
-    def mixed_resolution(self) -> bool:
-        return bool(np.any(self.dx_p != self.dx))
-
-    @property
     def n(self) -> int:
         return self.x.shape[0]
 
@@ -191,7 +187,7 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
         tref.append(np.full(n, body.reference_temperature or body.initial_temperature))
     x = np.concatenate(xs)
     dx_p = np.concatenate(dxs)
-    h_p = dx_p * (h / dx)
+    h_p = np.where(dx_p == dx, h, dx_p * (h / dx))      # exactly h on the scene's own lattice
     body_id = np.concatenate(bid).astype(np.int32)
     material_id = np.concatenate(mid).astype(np.int32)
     if len(scene.bodies) > 1:
