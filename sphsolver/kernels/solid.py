@@ -26,6 +26,29 @@ from numba import njit, prange
 from .lucy import lucy_alpha, lucy_minus_dwdr_over_r
 
 
+@njit(cache=True)
+def sym3_inverse_times(l00, l01, l02, l10, l11, l12, l20, l21, l22, m00, m01, m02, m11, m12, m22):
+    """l M^-1 for a symmetric 3x3 M (returns l unchanged when M is singular): the gradient
+    correction of the continuity / velocity-gradient pass."""
+    c00 = m11 * m22 - m12 * m12
+    c01 = m02 * m12 - m01 * m22
+    c02 = m01 * m12 - m02 * m11
+    det = m00 * c00 + m01 * c01 + m02 * c02
+    if abs(det) > 1e-12 * (abs(m00) + abs(m11) + abs(m22)) ** 3 and det != 0.0:
+        inv = 1.0 / det
+        b00 = c00 * inv; b01 = c01 * inv; b02 = c02 * inv
+        b11 = (m00 * m22 - m02 * m02) * inv
+        b12 = (m01 * m02 - m00 * m12) * inv
+        b22 = (m00 * m11 - m01 * m01) * inv
+        return (l00 * b00 + l01 * b01 + l02 * b02, l00 * b01 + l01 * b11 + l02 * b12,
+                l00 * b02 + l01 * b12 + l02 * b22,
+                l10 * b00 + l11 * b01 + l12 * b02, l10 * b01 + l11 * b11 + l12 * b12,
+                l10 * b02 + l11 * b12 + l12 * b22,
+                l20 * b00 + l21 * b01 + l22 * b02, l20 * b01 + l21 * b11 + l22 * b12,
+                l20 * b02 + l21 * b12 + l22 * b22)
+    return l00, l01, l02, l10, l11, l12, l20, l21, l22
+
+
 @njit(cache=True, parallel=True, fastmath=True)
 def continuity_and_velocity_gradient(x, v, rho, mass, mech, nbr, cnt, h, dim, correct, drho, L, te_sum):
     """Pass 1 over pairs: drho/dt, velocity gradient l (N,3,3) and te_sum_i = -div v_i.
@@ -90,28 +113,8 @@ def continuity_and_velocity_gradient(x, v, rho, mass, mech, nbr, cnt, h, dim, co
                     m11 = 1.0; m01 = 0.0; m12 = 0.0
                 if dim < 3:
                     m22 = 1.0; m02 = 0.0; m12 = 0.0
-                c00 = m11 * m22 - m12 * m12
-                c01 = m02 * m12 - m01 * m22
-                c02 = m01 * m12 - m02 * m11
-                det = m00 * c00 + m01 * c01 + m02 * c02
-                if abs(det) > 1e-12 * (abs(m00) + abs(m11) + abs(m22)) ** 3 and det != 0.0:
-                    inv = 1.0 / det
-                    b00 = c00 * inv; b01 = c01 * inv; b02 = c02 * inv
-                    b11 = (m00 * m22 - m02 * m02) * inv
-                    b12 = (m01 * m02 - m00 * m12) * inv
-                    b22 = (m00 * m11 - m01 * m01) * inv
-                    t00 = l00 * b00 + l01 * b01 + l02 * b02
-                    t01 = l00 * b01 + l01 * b11 + l02 * b12
-                    t02 = l00 * b02 + l01 * b12 + l02 * b22
-                    t10 = l10 * b00 + l11 * b01 + l12 * b02
-                    t11 = l10 * b01 + l11 * b11 + l12 * b12
-                    t12 = l10 * b02 + l11 * b12 + l12 * b22
-                    t20 = l20 * b00 + l21 * b01 + l22 * b02
-                    t21 = l20 * b01 + l21 * b11 + l22 * b12
-                    t22 = l20 * b02 + l21 * b12 + l22 * b22
-                    l00 = t00; l01 = t01; l02 = t02
-                    l10 = t10; l11 = t11; l12 = t12
-                    l20 = t20; l21 = t21; l22 = t22
+                l00, l01, l02, l10, l11, l12, l20, l21, l22 = sym3_inverse_times(
+                    l00, l01, l02, l10, l11, l12, l20, l21, l22, m00, m01, m02, m11, m12, m22)
                 trl = l00 + l11 + l22
                 dr = -rho[i] * trl
                 ts = -trl

@@ -33,6 +33,7 @@ import numpy as np
 from numba import njit, prange
 
 from .lucy import lucy_alpha
+from .solid import sym3_inverse_times
 
 # packed momentum rows: x, v, sigma/rho^2 (Voigt), |p|/rho^2, c, rho, m (0 if thermal-only)
 MOM_WIDTH_2D = 12   # x0 x1 v0 v1 s00 s11 s01 ap c rho m (pad)
@@ -276,28 +277,6 @@ def momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
         Q[i, 6] = m; Q[i, 7] = m / P[i, 14] if m > 0.0 else 0.0
 
 
-@njit(cache=True)
-def _sym3_inverse_times(l00, l01, l02, l10, l11, l12, l20, l21, l22, m00, m01, m02, m11, m12, m22):
-    """l M^-1 for a symmetric M (returns l unchanged when M is singular)."""
-    c00 = m11 * m22 - m12 * m12
-    c01 = m02 * m12 - m01 * m22
-    c02 = m01 * m12 - m02 * m11
-    det = m00 * c00 + m01 * c01 + m02 * c02
-    if abs(det) > 1e-12 * (abs(m00) + abs(m11) + abs(m22)) ** 3 and det != 0.0:
-        inv = 1.0 / det
-        b00 = c00 * inv; b01 = c01 * inv; b02 = c02 * inv
-        b11 = (m00 * m22 - m02 * m02) * inv
-        b12 = (m01 * m02 - m00 * m12) * inv
-        b22 = (m00 * m11 - m01 * m01) * inv
-        return (l00 * b00 + l01 * b01 + l02 * b02, l00 * b01 + l01 * b11 + l02 * b12,
-                l00 * b02 + l01 * b12 + l02 * b22,
-                l10 * b00 + l11 * b01 + l12 * b02, l10 * b01 + l11 * b11 + l12 * b12,
-                l10 * b02 + l11 * b12 + l12 * b22,
-                l20 * b00 + l21 * b01 + l22 * b02, l20 * b01 + l21 * b11 + l22 * b12,
-                l20 * b02 + l21 * b12 + l22 * b22)
-    return l00, l01, l02, l10, l11, l12, l20, l21, l22
-
-
 @njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
 def continuity_and_velocity_gradient(Q, rho, nbr, mech, h, dim, correct, L, drho, te_sum):
     """Second pair pass, on (x^n, v^{n+1/2}) packed in ``Q`` (KIN_WIDTH_2D rows for dim <= 2,
@@ -346,7 +325,7 @@ def continuity_and_velocity_gradient(Q, rho, nbr, mech, h, dim, correct, L, drho
                 m00 += wv * xij0 * xij0; m01 += wv * xij0 * xij1; m02 += wv * xij0 * xij2
                 m11 += wv * xij1 * xij1; m12 += wv * xij1 * xij2; m22 += wv * xij2 * xij2
             if correct:
-                l00, l01, l02, l10, l11, l12, l20, l21, l22 = _sym3_inverse_times(
+                l00, l01, l02, l10, l11, l12, l20, l21, l22 = sym3_inverse_times(
                     l00, l01, l02, l10, l11, l12, l20, l21, l22, m00, m01, m02, m11, m12, m22)
                 trl = l00 + l11 + l22
                 dr = -rho[i] * trl
@@ -382,7 +361,7 @@ def continuity_and_velocity_gradient(Q, rho, nbr, mech, h, dim, correct, L, drho
             if correct:
                 if dim < 2:
                     m11 = 1.0; m01 = 0.0
-                l00, l01, l02, l10, l11, l12, l20, l21, l22 = _sym3_inverse_times(
+                l00, l01, l02, l10, l11, l12, l20, l21, l22 = sym3_inverse_times(
                     l00, l01, 0.0, l10, l11, 0.0, 0.0, 0.0, 0.0, m00, m01, 0.0, m11, 0.0, 1.0)
                 trl = l00 + l11
                 dr = -rho[i] * trl
