@@ -33,11 +33,14 @@ segments:
   - {name: hold_300K_1atm_annealed_continued, ensemble: npt, steps: 4000, timestep_s: 2.5e-16, temperature_K: 300, pressure_Pa: 101325, tdamp_s: 2.5e-14, pdamp_s: 2.5e-13}
   # a second, shorter annealing cycle, appended after the first ended at 1290.0 +- 2.3 kg/m^3
   # (docs/results/md/density_2x2x2_annealed/summary.json = the run up to here, 30,000 steps);
-  # started 2026-12-14 21:29, not finished in that session: re-running the command resumes it.
+  # started 2026-12-14 21:29, resumed and finished 2026-12-14 22:19-22:49.
   - {name: anneal2_600K_20katm, ensemble: npt, steps: 2000, timestep_s: 2.5e-16, temperature_K: 600, pressure_Pa: 2.0265e9, tdamp_s: 2.5e-14, pdamp_s: 2.5e-13}
   - {name: cool2_600_300K_20katm, ensemble: npt, steps: 2000, timestep_s: 2.5e-16, temperature_K: [600, 300], pressure_Pa: 2.0265e9, tdamp_s: 2.5e-14, pdamp_s: 2.5e-13}
   - {name: release2_300K_20katm_1atm, ensemble: npt, steps: 2000, timestep_s: 2.5e-16, temperature_K: 300, pressure_Pa: [2.0265e9, 101325], tdamp_s: 2.5e-14, pdamp_s: 2.5e-13}
   - {name: hold2_300K_1atm, ensemble: npt, steps: 4000, timestep_s: 2.5e-16, temperature_K: 300, pressure_Pa: 101325, tdamp_s: 2.5e-14, pdamp_s: 2.5e-13}
+  # appended after that hold ended at 1324.2 +- 9.0 kg/m^3 over its last half (40,000 steps) but
+  # still falling (-56 kg/m^3/ps; docs/results/md/density_2x2x2_annealed/summary_after_40000_steps.json):
+  - {name: hold2_300K_1atm_continued, ensemble: npt, steps: 8000, timestep_s: 2.5e-16, temperature_K: 300, pressure_Pa: 101325, tdamp_s: 2.5e-14, pdamp_s: 2.5e-13}
 thermo_every: 100
 tail_fraction: 0.5
 run:

@@ -208,16 +208,9 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
         "/trace/lx": (lx * ANGSTROM, "m"), "/trace/ly": (ly * ANGSTROM, "m"), "/trace/lz": (lz * ANGSTROM, "m"),
         "/trace/segment": (segid.astype(np.int32), "1")},
         attrs={"/trace": {"segment_names": json.dumps([s.name for s in cfg.segments]), "mass_kg": mass_kg}})
-    fig, ax = figure()
-    for k, seg in enumerate(cfg.segments):
-        s = segid == k
-        ax.plot(tsec[s] * 1e12, dens_si[s] / 1000, label=seg.name)
-    ax.axhline(1.36, color="k", ls=":", lw=0.8, label="paper 1.36 g/cm$^3$")
-    ax.set_xlabel("time (ps)")
-    ax.set_ylabel("density (g/cm$^3$)")
-    ax.set_title(f"{cfg.name}: density {d_mean / 1000:.3f} $\\pm$ {d_std / 1000:.3f} g/cm$^3$")
-    ax.legend(fontsize=8)
-    plot = save_figure(fig, out_dir / "plots" / "density.png")
+    plot = plot_density_trace(tsec, dens_si, segid, [seg.name for seg in cfg.segments],
+                              f"{cfg.name}: density {d_mean / 1000:.3f} $\\pm$ {d_std / 1000:.3f} g/cm$^3$",
+                              out_dir / "plots" / "density.png", paper_line=cfg.structure.kind == "polyimide")
 
     inputs = []
     if isinstance(ff, ReaxFF):
@@ -237,3 +230,27 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
     }
     files = [out_dir / "data.h5", out_dir / "final.data", out_dir / "final.restart", plot]
     return {"results": results, "files": files, "inputs": inputs}
+
+
+def plot_density_trace(time_s: np.ndarray, density_kg_m3: np.ndarray, segment: np.ndarray, names: list[str],
+                       title: str, path: Path, paper_line: bool = True) -> Path:
+    """The density convergence plot: density (g/cm^3) vs time (ps), one colour per segment,
+    the paper's 1.36 g/cm^3 as a dotted line (polyimide only)."""
+    import matplotlib
+
+    fig, ax = figure()
+    # one distinct colour per segment (the default cycle repeats after 10)
+    cmap = matplotlib.colormaps["tab10" if len(names) <= 10 else "tab20"]
+    for k, name in enumerate(names):
+        s = segment == k
+        ax.plot(time_s[s] * 1e12, density_kg_m3[s] / 1000, color=cmap(k % cmap.N), label=name)
+    if paper_line:
+        ax.axhline(1.36, color="k", ls=":", lw=0.8, label="paper 1.36 g/cm$^3$")
+    ax.set_xlabel("time (ps)")
+    ax.set_ylabel("density (g/cm$^3$)")
+    ax.set_title(title)
+    if len(names) > 5:   # outside the axes, so it never hides the curve
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
+    else:
+        ax.legend(fontsize=8)
+    return save_figure(fig, path)
