@@ -15,7 +15,7 @@ import numpy as np
 from mdsph.errors import InstabilityError, MdsphError
 
 from .lammps_env import lmp_executable, load_libmpi, mpiexec_executable, subprocess_env
-from .settings import RunSettings
+from .settings import RunSettings, choose_wait_policy
 
 
 class LammpsError(MdsphError):
@@ -72,7 +72,7 @@ def run_input(script: str, workdir: Path, name: str, settings: RunSettings, thre
     errpath = workdir / f"{name}.stderr"
     t0 = time.monotonic()
     with open(errpath, "w") as err:
-        proc = subprocess.Popen(cmd, cwd=workdir, env=subprocess_env(threads, settings.wait_policy),
+        proc = subprocess.Popen(cmd, cwd=workdir, env=subprocess_env(threads, *choose_wait_policy(settings, threads)),
                                 stdout=subprocess.DEVNULL, stderr=err)
         try:
             while proc.poll() is None:

@@ -67,8 +67,9 @@ def mpiexec_executable() -> str:
     return str(cand) if cand.exists() else "mpiexec"
 
 
-def subprocess_env(threads: int, wait_policy: str = "passive") -> dict[str, str]:
-    """Environment of a LAMMPS subprocess: libmpi on the loader path, OpenMP threads set."""
+def subprocess_env(threads: int, wait_policy: str = "passive", spin_count: str | None = None) -> dict[str, str]:
+    """Environment of a LAMMPS subprocess: libmpi on the loader path, OpenMP threads and their
+    wait policy set (``spin_count``: GOMP_SPINCOUNT of a bounded spin, None for none)."""
     env = os.environ.copy()
     old = env.get("LD_LIBRARY_PATH", "")
     env["LD_LIBRARY_PATH"] = str(VENV_LIB) + (os.pathsep + old if old else "")
@@ -76,5 +77,7 @@ def subprocess_env(threads: int, wait_policy: str = "passive") -> dict[str, str]
     env["OMP_WAIT_POLICY"] = wait_policy.upper()
     # the SPH solver's bounded spin (sphsolver/_threads.py) would override the MD run's policy
     env.pop("GOMP_SPINCOUNT", None)
+    if spin_count is not None:
+        env["GOMP_SPINCOUNT"] = str(spin_count)
     env.setdefault("PYTHONUNBUFFERED", "1")
     return env

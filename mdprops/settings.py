@@ -7,6 +7,7 @@ from typing import Literal, Optional, Union
 from pydantic import Field
 
 from mdsph.config import StrictModel
+from mdsph.cpu import SPIN_COUNT, others_busy
 
 
 class DaskSettings(StrictModel):
@@ -29,7 +30,7 @@ class ExecutorSettings(StrictModel):
 class RunSettings(StrictModel):
     engine: Literal["python", "lmp"] = Field("python", description="python: LAMMPS Python module in a child process; lmp: the wheel's lmp executable")
     threads: Union[int, Literal["auto"]] = Field("auto", description="OpenMP threads per LAMMPS run (auto: 1 on a loaded/shared machine, else cores per run)")
-    wait_policy: Literal["passive", "active"] = Field("passive", description="OMP_WAIT_POLICY; passive avoids the throughput collapse of spinning threads on shared cores")
+    wait_policy: Literal["auto", "passive", "active"] = Field("auto", description="OpenMP threads between parallel regions: auto = bounded spin (GOMP_SPINCOUNT 1e6) when a run has several threads and the cores are free, else sleep (passive); passive / active force one (active spins without bound)")
     omp_styles: bool = Field(True, description="use the OPENMP styles (-sf omp)")
     launcher: list[str] = Field(default_factory=list, description="MPI launcher prefix, e.g. [mpiexec, -np, '2'] (mpiexec from the mpich wheel is found automatically)")
     executor: ExecutorSettings = Field(default_factory=ExecutorSettings)
@@ -61,6 +62,22 @@ def choose_threads(settings: RunSettings, concurrent_runs: int = 1) -> int:
     if load > 0.5 * cores:
         return 1
     return per
+
+
+def choose_wait_policy(settings: RunSettings, threads: int) -> tuple[str, Optional[str]]:
+    """(OMP_WAIT_POLICY, GOMP_SPINCOUNT or None) for one LAMMPS run with ``threads`` threads.
+
+    ``auto``: one thread has nothing to hand over (passive); several threads on free cores spin
+    for a bounded while (ReaxFF/QEq has many short parallel regions per step: on this 2-core
+    machine, quiet, 2 sleeping threads ran the 396-atom tensile input at 10.4 katom-step/s,
+    slower than 1 thread's 13.8, and 2 spinning threads at 24.3; 3,168 atoms 8.1 / 11.2 /
+    12.9, docs/benchmarks.md); on busy cores they sleep, because spinning there collapses
+    throughput."""
+    if settings.wait_policy != "auto":
+        return settings.wait_policy, None
+    if threads <= 1 or others_busy(threads):
+        return "passive", None
+    return "active", SPIN_COUNT
 
 
 def choose_workers(settings: RunSettings, n_tasks: int) -> int:

@@ -18,19 +18,10 @@ force one. A user's own ``OMP_WAIT_POLICY`` / ``GOMP_SPINCOUNT`` always wins.
 """
 import os
 
-SPIN_COUNT = "1000000"
+from mdsph.cpu import SPIN_COUNT
+from mdsph.cpu import others_busy as _others_busy
+
 WAIT_POLICY = "user"     # what was chosen: spin / passive / user (set by the environment)
-
-
-def _others_busy(threads: int) -> bool:
-    """True if other processes use more than half a core of the ones our threads need."""
-    try:
-        import psutil
-    except ImportError:  # pragma: no cover - psutil is a dependency
-        return True
-    ncpu = os.cpu_count() or 1
-    used = psutil.cpu_percent(interval=0.05) / 100.0 * ncpu
-    return used > max(0.5, ncpu - threads + 0.5)
 
 
 def _choose_wait_policy() -> str:
