@@ -107,6 +107,8 @@ def main():
             _, n, atoms = loops["engine"][0]
             # paired ratios (run r of lmp next to run r of the engine), median over the repeats
             ratios = [e / l for e, l in zip(walls["engine"], walls["lmp"])]
+            # fixed cost = wall - LAMMPS loop time of each run (startup, input, setup, teardown)
+            fixed = {k: statistics.median(w - x[0] for w, x in zip(walls[k], loops[k])) for k in walls}
             row = {"stage": name, "threads": th, "atoms": atoms, "steps": n, "repeats": a.repeat,
                    "lmp_wall_s": med["lmp"], "engine_wall_s": med["engine"],
                    "lmp_walls_s": walls["lmp"], "engine_walls_s": walls["engine"],
@@ -115,18 +117,15 @@ def main():
                    "engine_katom_step_s": atoms * n / med["engine"] / 1e3,
                    "lmp_loop_katom_step_s": atoms * n / lt_raw / 1e3 if lt_raw else None,
                    "engine_loop_katom_step_s": atoms * n / lt / 1e3 if lt else None,
-                   # fixed cost = wall - LAMMPS loop time (startup, input, setup, teardown)
-                   "lmp_fixed_s": med["lmp"] - lt_raw, "engine_fixed_s": med["engine"] - lt,
+                   "lmp_fixed_s": fixed["lmp"], "engine_fixed_s": fixed["engine"],
                    "lmp_loops_s": [x[0] for x in loops["lmp"]], "engine_loops_s": [x[0] for x in loops["engine"]],
                    "overhead_pct": 100 * (statistics.median(ratios) - 1),
                    "overhead_pct_range": [100 * (min(ratios) - 1), 100 * (max(ratios) - 1)],
                    # The per-step work is the same liblammps.so in both paths, so the part of the
-                   # overhead that belongs to the engine is its extra fixed cost (wall - loop of
-                   # each run, medians), relative to the raw run's wall; the wall ratio above also
-                   # carries the machine's run-to-run noise of the loop itself.
-                   "overhead_fixed_pct": 100 * (statistics.median(w - x[0] for w, x in zip(walls["engine"], loops["engine"]))
-                                                - statistics.median(w - x[0] for w, x in zip(walls["lmp"], loops["lmp"])))
-                   / med["lmp"]}
+                   # overhead that belongs to the engine is its extra fixed cost, relative to the
+                   # raw run's wall; the wall ratio above also carries the machine's run-to-run
+                   # noise of the loop itself.
+                   "overhead_fixed_pct": 100 * (fixed["engine"] - fixed["lmp"]) / med["lmp"]}
             rows.append(row)
             print(json.dumps(row), flush=True)
     print("\n| stage | threads | atoms | steps | lmp wall katom-step/s | engine wall katom-step/s | lmp loop | engine loop "
