@@ -115,54 +115,53 @@ def momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
             continue            # thermal-only: acc, v and the Q row stay zero
         a0 = 0.0
         a1 = 0.0
-        if mech[i]:
-            xi0 = P[i, 0]; xi1 = P[i, 1]
-            vi0 = P[i, 2]; vi1 = P[i, 3]
-            si00 = P[i, 4]; si11 = P[i, 5]; si01 = P[i, 6]
-            api = P[i, 7]; ci = P[i, 8]; rhoi = P[i, 9]
-            # two loops: the artificial-pressure power inside a branch stops vectorisation
-            if use_ap:
-                for k in range(w):
-                    j = nbr[i, k]
-                    xij0 = xi0 - P[j, 0]
-                    xij1 = xi1 - P[j, 1]
-                    r2 = xij0 * xij0 + xij1 * xij1
-                    q = math.sqrt(r2) * inv_h
-                    omq = max(1.0 - q, 0.0)
-                    f = -kfac * omq * omq * P[j, 10]          # m_j (dW/dr)/r, 0 beyond h
-                    vx = min((vi0 - P[j, 2]) * xij0 + (vi1 - P[j, 3]) * xij1, 0.0)
-                    # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
-                    hv = h * vx
-                    d = r2 + eps_h2
-                    iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 8]) * d) / (d * d * 0.5 * (rhoi + P[j, 9]))
-                    fw = alpha_d * (1.0 + 3.0 * q) * omq * omq * omq / w_dp
-                    iso += gamma * (api + P[j, 7]) * fw ** nbar
-                    s00 = si00 + P[j, 4] - iso
-                    s11 = si11 + P[j, 5] - iso
-                    s01 = si01 + P[j, 6]
-                    a0 += f * (s00 * xij0 + s01 * xij1)
-                    a1 += f * (s01 * xij0 + s11 * xij1)
-            else:
-                for k in range(w):
-                    j = nbr[i, k]
-                    xij0 = xi0 - P[j, 0]
-                    xij1 = xi1 - P[j, 1]
-                    r2 = xij0 * xij0 + xij1 * xij1
-                    q = math.sqrt(r2) * inv_h
-                    omq = max(1.0 - q, 0.0)
-                    f = -kfac * omq * omq * P[j, 10]          # m_j (dW/dr)/r, 0 beyond h
-                    vx = min((vi0 - P[j, 2]) * xij0 + (vi1 - P[j, 3]) * xij1, 0.0)
-                    # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
-                    hv = h * vx
-                    d = r2 + eps_h2
-                    iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 8]) * d) / (d * d * 0.5 * (rhoi + P[j, 9]))
-                    s00 = si00 + P[j, 4] - iso
-                    s11 = si11 + P[j, 5] - iso
-                    s01 = si01 + P[j, 6]
-                    a0 += f * (s00 * xij0 + s01 * xij1)
-                    a1 += f * (s01 * xij0 + s11 * xij1)
-            a0 = (a0 + gravity[0] - damping * s_m * vi0) * inv_s
-            a1 = (a1 + gravity[1] - damping * s_m * vi1) * inv_s
+        xi0 = P[i, 0]; xi1 = P[i, 1]
+        vi0 = P[i, 2]; vi1 = P[i, 3]
+        si00 = P[i, 4]; si11 = P[i, 5]; si01 = P[i, 6]
+        api = P[i, 7]; ci = P[i, 8]; rhoi = P[i, 9]
+        # two loops: the artificial-pressure power inside a branch stops vectorisation
+        if use_ap:
+            for k in range(w):
+                j = nbr[i, k]
+                xij0 = xi0 - P[j, 0]
+                xij1 = xi1 - P[j, 1]
+                r2 = xij0 * xij0 + xij1 * xij1
+                q = math.sqrt(r2) * inv_h
+                omq = max(1.0 - q, 0.0)
+                f = -kfac * omq * omq * P[j, 10]          # m_j (dW/dr)/r, 0 beyond h
+                vx = min((vi0 - P[j, 2]) * xij0 + (vi1 - P[j, 3]) * xij1, 0.0)
+                # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
+                hv = h * vx
+                d = r2 + eps_h2
+                iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 8]) * d) / (d * d * 0.5 * (rhoi + P[j, 9]))
+                fw = alpha_d * (1.0 + 3.0 * q) * omq * omq * omq / w_dp
+                iso += gamma * (api + P[j, 7]) * fw ** nbar
+                s00 = si00 + P[j, 4] - iso
+                s11 = si11 + P[j, 5] - iso
+                s01 = si01 + P[j, 6]
+                a0 += f * (s00 * xij0 + s01 * xij1)
+                a1 += f * (s01 * xij0 + s11 * xij1)
+        else:
+            for k in range(w):
+                j = nbr[i, k]
+                xij0 = xi0 - P[j, 0]
+                xij1 = xi1 - P[j, 1]
+                r2 = xij0 * xij0 + xij1 * xij1
+                q = math.sqrt(r2) * inv_h
+                omq = max(1.0 - q, 0.0)
+                f = -kfac * omq * omq * P[j, 10]          # m_j (dW/dr)/r, 0 beyond h
+                vx = min((vi0 - P[j, 2]) * xij0 + (vi1 - P[j, 3]) * xij1, 0.0)
+                # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
+                hv = h * vx
+                d = r2 + eps_h2
+                iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 8]) * d) / (d * d * 0.5 * (rhoi + P[j, 9]))
+                s00 = si00 + P[j, 4] - iso
+                s11 = si11 + P[j, 5] - iso
+                s01 = si01 + P[j, 6]
+                a0 += f * (s00 * xij0 + s01 * xij1)
+                a1 += f * (s01 * xij0 + s11 * xij1)
+        a0 = (a0 + gravity[0] - damping * s_m * vi0) * inv_s
+        a1 = (a1 + gravity[1] - damping * s_m * vi1) * inv_s
         acc[i, 0] = a0
         acc[i, 1] = a1
         acc[i, 2] = 0.0
@@ -200,66 +199,65 @@ def momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
         a0 = 0.0
         a1 = 0.0
         a2 = 0.0
-        if mech[i]:
-            xi0 = P[i, 0]; xi1 = P[i, 1]; xi2 = P[i, 2]
-            vi0 = P[i, 3]; vi1 = P[i, 4]; vi2 = P[i, 5]
-            si00 = P[i, 6]; si11 = P[i, 7]; si22 = P[i, 8]
-            si01 = P[i, 9]; si02 = P[i, 10]; si12 = P[i, 11]
-            api = P[i, 12]; ci = P[i, 13]; rhoi = P[i, 14]
-            # two loops: the artificial-pressure power inside a branch stops vectorisation
-            if use_ap:
-                for k in range(w):
-                    j = nbr[i, k]
-                    xij0 = xi0 - P[j, 0]
-                    xij1 = xi1 - P[j, 1]
-                    xij2 = xi2 - P[j, 2]
-                    r2 = xij0 * xij0 + xij1 * xij1 + xij2 * xij2
-                    q = math.sqrt(r2) * inv_h
-                    omq = max(1.0 - q, 0.0)
-                    f = -kfac * omq * omq * P[j, 15]
-                    vx = min((vi0 - P[j, 3]) * xij0 + (vi1 - P[j, 4]) * xij1 + (vi2 - P[j, 5]) * xij2, 0.0)
-                    # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
-                    hv = h * vx
-                    d = r2 + eps_h2
-                    iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 13]) * d) / (d * d * 0.5 * (rhoi + P[j, 14]))
-                    fw = alpha_d * (1.0 + 3.0 * q) * omq * omq * omq / w_dp
-                    iso += gamma * (api + P[j, 12]) * fw ** nbar
-                    s00 = si00 + P[j, 6] - iso
-                    s11 = si11 + P[j, 7] - iso
-                    s22 = si22 + P[j, 8] - iso
-                    s01 = si01 + P[j, 9]
-                    s02 = si02 + P[j, 10]
-                    s12 = si12 + P[j, 11]
-                    a0 += f * (s00 * xij0 + s01 * xij1 + s02 * xij2)
-                    a1 += f * (s01 * xij0 + s11 * xij1 + s12 * xij2)
-                    a2 += f * (s02 * xij0 + s12 * xij1 + s22 * xij2)
-            else:
-                for k in range(w):
-                    j = nbr[i, k]
-                    xij0 = xi0 - P[j, 0]
-                    xij1 = xi1 - P[j, 1]
-                    xij2 = xi2 - P[j, 2]
-                    r2 = xij0 * xij0 + xij1 * xij1 + xij2 * xij2
-                    q = math.sqrt(r2) * inv_h
-                    omq = max(1.0 - q, 0.0)
-                    f = -kfac * omq * omq * P[j, 15]
-                    vx = min((vi0 - P[j, 3]) * xij0 + (vi1 - P[j, 4]) * xij1 + (vi2 - P[j, 5]) * xij2, 0.0)
-                    # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
-                    hv = h * vx
-                    d = r2 + eps_h2
-                    iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 13]) * d) / (d * d * 0.5 * (rhoi + P[j, 14]))
-                    s00 = si00 + P[j, 6] - iso
-                    s11 = si11 + P[j, 7] - iso
-                    s22 = si22 + P[j, 8] - iso
-                    s01 = si01 + P[j, 9]
-                    s02 = si02 + P[j, 10]
-                    s12 = si12 + P[j, 11]
-                    a0 += f * (s00 * xij0 + s01 * xij1 + s02 * xij2)
-                    a1 += f * (s01 * xij0 + s11 * xij1 + s12 * xij2)
-                    a2 += f * (s02 * xij0 + s12 * xij1 + s22 * xij2)
-            a0 = (a0 + gravity[0] - damping * s_m * vi0) * inv_s
-            a1 = (a1 + gravity[1] - damping * s_m * vi1) * inv_s
-            a2 = (a2 + gravity[2] - damping * s_m * vi2) * inv_s
+        xi0 = P[i, 0]; xi1 = P[i, 1]; xi2 = P[i, 2]
+        vi0 = P[i, 3]; vi1 = P[i, 4]; vi2 = P[i, 5]
+        si00 = P[i, 6]; si11 = P[i, 7]; si22 = P[i, 8]
+        si01 = P[i, 9]; si02 = P[i, 10]; si12 = P[i, 11]
+        api = P[i, 12]; ci = P[i, 13]; rhoi = P[i, 14]
+        # two loops: the artificial-pressure power inside a branch stops vectorisation
+        if use_ap:
+            for k in range(w):
+                j = nbr[i, k]
+                xij0 = xi0 - P[j, 0]
+                xij1 = xi1 - P[j, 1]
+                xij2 = xi2 - P[j, 2]
+                r2 = xij0 * xij0 + xij1 * xij1 + xij2 * xij2
+                q = math.sqrt(r2) * inv_h
+                omq = max(1.0 - q, 0.0)
+                f = -kfac * omq * omq * P[j, 15]
+                vx = min((vi0 - P[j, 3]) * xij0 + (vi1 - P[j, 4]) * xij1 + (vi2 - P[j, 5]) * xij2, 0.0)
+                # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
+                hv = h * vx
+                d = r2 + eps_h2
+                iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 13]) * d) / (d * d * 0.5 * (rhoi + P[j, 14]))
+                fw = alpha_d * (1.0 + 3.0 * q) * omq * omq * omq / w_dp
+                iso += gamma * (api + P[j, 12]) * fw ** nbar
+                s00 = si00 + P[j, 6] - iso
+                s11 = si11 + P[j, 7] - iso
+                s22 = si22 + P[j, 8] - iso
+                s01 = si01 + P[j, 9]
+                s02 = si02 + P[j, 10]
+                s12 = si12 + P[j, 11]
+                a0 += f * (s00 * xij0 + s01 * xij1 + s02 * xij2)
+                a1 += f * (s01 * xij0 + s11 * xij1 + s12 * xij2)
+                a2 += f * (s02 * xij0 + s12 * xij1 + s22 * xij2)
+        else:
+            for k in range(w):
+                j = nbr[i, k]
+                xij0 = xi0 - P[j, 0]
+                xij1 = xi1 - P[j, 1]
+                xij2 = xi2 - P[j, 2]
+                r2 = xij0 * xij0 + xij1 * xij1 + xij2 * xij2
+                q = math.sqrt(r2) * inv_h
+                omq = max(1.0 - q, 0.0)
+                f = -kfac * omq * omq * P[j, 15]
+                vx = min((vi0 - P[j, 3]) * xij0 + (vi1 - P[j, 4]) * xij1 + (vi2 - P[j, 5]) * xij2, 0.0)
+                # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
+                hv = h * vx
+                d = r2 + eps_h2
+                iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 13]) * d) / (d * d * 0.5 * (rhoi + P[j, 14]))
+                s00 = si00 + P[j, 6] - iso
+                s11 = si11 + P[j, 7] - iso
+                s22 = si22 + P[j, 8] - iso
+                s01 = si01 + P[j, 9]
+                s02 = si02 + P[j, 10]
+                s12 = si12 + P[j, 11]
+                a0 += f * (s00 * xij0 + s01 * xij1 + s02 * xij2)
+                a1 += f * (s01 * xij0 + s11 * xij1 + s12 * xij2)
+                a2 += f * (s02 * xij0 + s12 * xij1 + s22 * xij2)
+        a0 = (a0 + gravity[0] - damping * s_m * vi0) * inv_s
+        a1 = (a1 + gravity[1] - damping * s_m * vi1) * inv_s
+        a2 = (a2 + gravity[2] - damping * s_m * vi2) * inv_s
         acc[i, 0] = a0
         acc[i, 1] = a1
         acc[i, 2] = a2
