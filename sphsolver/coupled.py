@@ -28,9 +28,10 @@ import numpy as np
 
 from mdsph.errors import InstabilityError, StabilityLimitError
 
-from .kernels.heat import conduction_pair_factors, explicit_heat_steps, laplacian_correction
+from .heat_operator import build_heat_pairs
+from .kernels.heat import explicit_heat_steps
 from .kernels.lucy import lucy_w
-from .kernels.solid import _adiabatic_sound_speed, cauchy_stress, conduction_rate_moving, scaled_accelerations
+from .kernels.solid import _adiabatic_sound_speed, cauchy_stress, scaled_accelerations
 from .kernels.solid_step import leapfrog_step, work_arrays
 from .neighbours import build_neighbour_slots
 from .particles import ParticleSet
@@ -115,6 +116,7 @@ class CoupledRunner:
     dt_fraction: float
     thermal_limit: float
     gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    heat_op: object = None   # the scene's static thermal operator (reference configuration)
 
     def __post_init__(self):
         ps = self.ps
@@ -176,24 +178,23 @@ class CoupledRunner:
             self.rebuild_heat(st)
 
     def rebuild_heat(self, st: CoupledState):
-        """Conduction pair coefficients on the reference (initial, built once) or the current
-        configuration, on their own neighbour list: all particles, pairs within
-        h_ij = (h_i + h_j)/2 (per-body resolutions)."""
+        """Conduction pair coefficients on the reference (initial, built once: the scene's static
+        thermal operator) or the current configuration, on their own neighbour list: all
+        particles, pairs within h_ij = (h_i + h_j)/2 (per-body resolutions). One builder for
+        both: :func:`sphsolver.heat_operator.build_heat_pairs`."""
         ps = self.ps
-        if self.numerics.heat_configuration == "reference":
-            x, rho = self.x0, self.rho0
+        if self.numerics.heat_configuration == "reference" and self.heat_op is not None:
+            self.nbr_h, self.cnt_h, self.a_heat = self.heat_op.nbr, self.heat_op.cnt, self.heat_op.a
         else:
-            x, rho = st.x, st.rho
-        self.nbr_h, self.cnt_h = build_neighbour_slots(x[:, :ps.dim], ps.h_p)
-        vol = self.mass / rho
-        if self.laplacian == "corrected":
-            F = conduction_pair_factors(x, self.nbr_h, self.cnt_h, vol, ps.h_p, ps.dim)
-            corr, _ = laplacian_correction(x, self.nbr_h, self.cnt_h, F, ps.dim)
-        else:
-            corr = np.ones(self.nbr_h.shape)
-        self.a_heat = np.zeros(self.nbr_h.shape)
-        conduction_rate_moving(x, rho, self.mass, ps.k, ps.c, ps.fixed, corr, self.nbr_h, self.cnt_h,
-                               ps.h_p, ps.dim, self.a_heat)
+            if self.numerics.heat_configuration == "reference":
+                x, rho = self.x0, self.rho0
+            else:
+                x, rho = st.x, st.rho
+            scale = self.rho0 / rho                    # cells follow the density (mass kept)
+            hp = build_heat_pairs(x, dim=ps.dim, h_p=ps.h_p, fixed=ps.fixed, conductivity=ps.k, rho=rho, c=ps.c,
+                                  scheme=self.laplacian, lattice_vol=ps.vol * scale,
+                                  cell_vol=ps.cell_vol * scale, ext=ps.cell_ext)
+            self.nbr_h, self.cnt_h, self.a_heat = hp.nbr, hp.cnt, hp.a
         self.x_heat = st.x.copy()
         self.heat_rebuilds += 1
 

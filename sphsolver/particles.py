@@ -11,6 +11,7 @@ from scipy.spatial import cKDTree
 from mdsph.cards import read_card
 from mdsph.errors import ArtefactError, ConfigError
 
+from .cells import cell_extents, cell_volumes
 from .scene import Region, Scene
 
 THERMAL_KEYS = ("density", "specific_heat", "conductivity")
@@ -77,12 +78,23 @@ class ParticleSet:
     mass_scaling: float = 1.0
     dx_p: np.ndarray | None = None          # (N,) particle spacing of each particle's body [m]
     h_p: np.ndarray | None = None           # (N,) support radius h_over_dx x dx_p [m]
+    cell_ext: np.ndarray | None = None      # (N, dim, 2) cell half-extents per axis (sphsolver.cells) [m]
+    cell_vol: np.ndarray | None = None      # (N,) cell volume tiling the bodies (heat balance) [m^dim]
 
     def __post_init__(self):
         if self.dx_p is None:
             self.dx_p = np.full(self.x.shape[0], float(self.dx))
         if self.h_p is None:
             self.h_p = np.full(self.x.shape[0], float(self.h))
+        if self.cell_ext is None:
+            self.cell_ext = cell_extents(self.x, self.dx_p)
+        if self.cell_vol is None:
+            self.cell_vol = cell_volumes(self.cell_ext)
+
+    def heat_volume(self, scheme: str) -> np.ndarray:
+        """Volumes the heat operator balances: particle cells for ``conservative``, the uniform
+        lattice volume dx^dim (the paper's masses) for ``paper`` and ``corrected``."""
+        return self.cell_vol if scheme == "conservative" else self.vol
 
     @property
     def n(self) -> int:

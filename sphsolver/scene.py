@@ -155,8 +155,12 @@ class Probe(StrictModel):
 
 
 class Numerics(StrictModel):
-    laplacian: Literal["corrected", "paper"] = Field(
-        "corrected", description="'paper': plain Cleary-Monaghan sum; 'corrected': quadratically consistent (removes lattice and free-edge bias)")
+    laplacian: Literal["conservative", "corrected", "paper"] = Field(
+        "conservative", description="heat conduction operator: 'conservative' (default): symmetric pair conductances, "
+        "finite-volume consistent for quadratic fields on particle cells that tile the bodies (energy conserved to "
+        "round-off, no lattice or free-face bias); 'corrected': per-particle tensor correction (accurate, not "
+        "conservative at free faces; kept for comparison); 'paper': the plain Cleary-Monaghan sum on uniform "
+        "lattice volumes (= LAMMPS sph/heatconduction)")
     threads: Optional[PositiveInt] = Field(None, description="numba threads (default: all cores)")
     chunk_steps: PositiveInt = Field(200, description="explicit steps per compiled chunk between progress/instability checks")
     beta1: float = Field(0.5, ge=0.0, description="artificial viscosity, linear term (paper: 0.5)")

@@ -61,7 +61,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     if scene.body_force is not None:
         g[:ps.dim] = scene.body_force
     runner = CoupledRunner(ps, scene.numerics, op.src, scene.numerics.laplacian, scene.time.dt_fraction,
-                           th_limit, g)
+                           th_limit, g, heat_op=op)
     st = initial_state(ps)
     dt_user = None if scene.time.dt == "auto" else float(scene.time.dt)
     plane = "plane strain" if ps.dim == 2 else ("uniaxial strain" if ps.dim == 1 else "3D")

@@ -15,11 +15,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from mdsph.errors import InstabilityError
+from mdsph.errors import ConfigError, InstabilityError
 
-from .kernels.heat import (assemble_conduction_coefficients, conduction_pair_factors,
-                           explicit_heat_steps, heat_source_rate, laplacian_correction)
-from .neighbours import build_neighbour_slots
+from .heat_operator import build_heat_pairs
+from .kernels.heat import boundary_heat_power, explicit_heat_steps, heat_source_rate
 from .particles import ParticleSet
 
 
@@ -31,7 +30,22 @@ class ThermalOperator:
     src: np.ndarray       # (N,) source rate [K/s]
     fixed: np.ndarray     # (N,) bool
     laplacian: str
-    correction_fallbacks: int  # particles where the tensor correction fell back to isotropic
+    correction_fallbacks: int  # corrected: isotropic fallbacks; conservative: clipped pair weights
+    heat_capacity: np.ndarray = None   # (N,) m_i c_i [J/K] on the operator's volumes
+    volume: np.ndarray = None          # (N,) volumes the operator balances [m^dim]
+    held_rows: np.ndarray = None       # (P, 2) free rows' slots that hold a held neighbour
+    source_power: float = 0.0          # total source power [W] (per unit depth in 2D)
+    consistency_residual: float = 0.0  # conservative: max relative moment residual
+    solver_iterations: int = 0
+
+    def thermal_energy(self, T: np.ndarray) -> float:
+        """sum over free particles of m_i c_i T_i [J] (held particles are reservoirs)."""
+        free = ~self.fixed
+        return float(np.sum(self.heat_capacity[free] * T[free]))
+
+    def boundary_power(self, T: np.ndarray) -> float:
+        """Power [W] from held particles into free ones at temperature state ``T``."""
+        return float(boundary_heat_power(T, self.nbr, self.cnt, self.a, self.heat_capacity, self.held_rows))
 
     def matrix(self) -> sp.csr_matrix:
         n = self.nbr.shape[0]
@@ -67,24 +81,27 @@ class ThermalOperator:
         return self.gershgorin_limit(), "gershgorin"
 
 
-def build_thermal_operator(ps: ParticleSet, sources: list, laplacian: str = "corrected") -> ThermalOperator:
-    nbr, cnt = build_neighbour_slots(ps.x, ps.h_p)      # per-body supports: pairs within (h_i + h_j)/2
-    F = conduction_pair_factors(ps.x, nbr, cnt, ps.vol, ps.h_p, ps.dim)
-    if laplacian == "corrected":
-        corr, status = laplacian_correction(ps.x, nbr, cnt, F, ps.dim)
-        # fixed particles do not evolve; their fallback does not matter
-        fallbacks = int(np.count_nonzero((status > 0) & ~ps.fixed))
-    else:
-        corr = np.ones_like(F)
-        fallbacks = 0
-    a = assemble_conduction_coefficients(F, corr, nbr, cnt, ps.k, ps.rho, ps.c, ps.fixed)
+def build_thermal_operator(ps: ParticleSet, sources: list, laplacian: str = "conservative") -> ThermalOperator:
+    """The scene's conduction operator (one builder: :func:`sphsolver.heat_operator.build_heat_pairs`)
+    and its source rates on the same volumes."""
+    hp = build_heat_pairs(ps.x, dim=ps.dim, h_p=ps.h_p, fixed=ps.fixed, conductivity=ps.k, rho=ps.rho, c=ps.c,
+                          scheme=laplacian, lattice_vol=ps.vol, cell_vol=ps.cell_vol, ext=ps.cell_ext)
+    power = np.zeros(0)
     if sources:
         pos = np.array([s.position for s in sources], dtype=float)
         power = np.array([s.power for s in sources], dtype=float)
-        src, _ = heat_source_rate(ps.x, ps.vol, ps.rho, ps.c, ps.fixed, pos, power, ps.h, ps.dim)
+        src, zeta = heat_source_rate(ps.x, hp.volume, ps.rho, ps.c, ps.fixed, pos, power, ps.h_p, ps.dim)
+        if np.any(zeta == 0.0):
+            s_bad = int(np.argmax(zeta == 0.0))
+            raise ConfigError(f"key 'heat_sources.{s_bad}.position': source '{sources[s_bad].name}' at "
+                              f"{list(sources[s_bad].position)} reaches no free particle (all particles within "
+                              f"its kernel support are held or there are none)")
     else:
         src = np.zeros(ps.n)
-    return ThermalOperator(nbr, cnt, a, src, ps.fixed, laplacian, fallbacks)
+    return ThermalOperator(hp.nbr, hp.cnt, hp.a, src, ps.fixed, laplacian, hp.fallbacks,
+                           heat_capacity=hp.heat_capacity, volume=hp.volume, held_rows=hp.held_rows,
+                           source_power=float(power.sum()), consistency_residual=hp.consistency_residual,
+                           solver_iterations=hp.solver_iterations)
 
 
 def output_schedule(end: float, outputs: list[float]) -> list[float]:

@@ -270,10 +270,12 @@ def explicit_heat_steps(T, work, nbr, cnt, a, src, dt, nsteps):
 
 @njit(cache=True, parallel=True)
 def heat_source_rate(x, vol, rho, c, fixed, src_pos, src_power, h, dim):
-    """dT_i/dt [K/s] from point sources: Q_s zeta_s W(x_i - R_s)/(rho_i c_i).
+    """dT_i/dt [K/s] from point sources: Q_s zeta_s W(x_i - R_s, h_i)/(rho_i c_i).
 
-    zeta_s = 1/sum_j V_j W(x_j - R_s) (Monaghan et al. 2005) makes sum_i V_i q_i = Q_s
-    exactly, so an adiabatic body gains exactly Q_s per second from each source.
+    zeta_s = 1/sum_{free j} V_j W(x_j - R_s, h_j) (Monaghan et al. 2005), summed over the
+    particles that receive heat (held particles take none), so sum_i V_i rho_i c_i dT_i/dt =
+    Q_s exactly wherever the source sits (centre, face, corner, next to a held boundary).
+    ``h``: per-particle support (N,). zeta_s = 0 flags a source that reaches no free particle.
     """
     n = x.shape[0]
     ns = src_pos.shape[0]
@@ -281,11 +283,13 @@ def heat_source_rate(x, vol, rho, c, fixed, src_pos, src_power, h, dim):
     for s in range(ns):
         tot = 0.0
         for j in range(n):
+            if fixed[j]:
+                continue
             r2 = 0.0
             for d in range(dim):
                 dd = x[j, d] - src_pos[s, d]
                 r2 += dd * dd
-            tot += vol[j] * lucy_w(math.sqrt(r2), h, dim)
+            tot += vol[j] * lucy_w(math.sqrt(r2), h[j], dim)
         zeta[s] = 1.0 / tot if tot > 0.0 else 0.0
     rate = np.zeros(n)
     for i in prange(n):
@@ -297,6 +301,230 @@ def heat_source_rate(x, vol, rho, c, fixed, src_pos, src_power, h, dim):
             for d in range(dim):
                 dd = x[i, d] - src_pos[s, d]
                 r2 += dd * dd
-            q += src_power[s] * zeta[s] * lucy_w(math.sqrt(r2), h, dim)
+            q += src_power[s] * zeta[s] * lucy_w(math.sqrt(r2), h[i], dim)
         rate[i] = q / (rho[i] * c[i])
     return rate, zeta
+
+
+# ---------------------------------------------------------------------------------------------
+# Conservative and consistent conduction (default scheme "conservative", docs/thermal-solver.md)
+#
+# Heat flows between particle pairs with one symmetric conductance per pair,
+#     m_i c_i dT_i/dt = sum_j k_ij omega_ij (T_j - T_i),   omega_ij = omega_ji,
+# so every pair's flow leaves one particle and enters the other: total energy changes only
+# through held particles and sources (to round-off). The geometric weights omega_ij [m^(dim-2)]
+# are the plain weights omega0_ij = 2 V_i V_j (-W'/r) changed as little as possible (least
+# squares, relative) so that every free particle's cell balance is exact for linear and
+# quadratic temperature fields (finite-volume consistency, free faces adiabatic):
+#     sum_j omega_ij x_ji            = -a_i             (a_i: outward free-surface area vector)
+#     1/2 sum_j omega_ij x_ji (x) x_ji = V_i I - B_i    (B_i = sym int_free (x - x_i) (x) n dS)
+# Lagrange multipliers z_i = (Lambda_i, mu_i) give omega_ij = omega0_ij (1 + z_i.q_ij + z_j.q_ji)
+# with q_ij = (m_ij, x_ji), m_ij = 1/2 x_ij (x) x_ij in Voigt form with sqrt(2) on the shear
+# components (so that tensor contractions are dot products); the multipliers solve a sparse
+# symmetric positive semi-definite system (J D J^T), applied here matrix-free.
+# ---------------------------------------------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def _moment_vector(dxv, dim, q):
+    """q = (m, x_ji) for the pair offset dxv = x_j - x_i: m = Voigt_sqrt2(1/2 dxv (x) dxv)."""
+    if dim == 1:
+        q[0] = 0.5 * dxv[0] * dxv[0]
+        q[1] = dxv[0]
+    elif dim == 2:
+        q[0] = 0.5 * dxv[0] * dxv[0]
+        q[1] = 0.5 * dxv[1] * dxv[1]
+        q[2] = 0.7071067811865476 * dxv[0] * dxv[1]
+        q[3] = dxv[0]
+        q[4] = dxv[1]
+    else:
+        q[0] = 0.5 * dxv[0] * dxv[0]
+        q[1] = 0.5 * dxv[1] * dxv[1]
+        q[2] = 0.5 * dxv[2] * dxv[2]
+        q[3] = 0.7071067811865476 * dxv[0] * dxv[1]
+        q[4] = 0.7071067811865476 * dxv[0] * dxv[2]
+        q[5] = 0.7071067811865476 * dxv[1] * dxv[2]
+        q[6] = dxv[0]
+        q[7] = dxv[1]
+        q[8] = dxv[2]
+
+
+def moment_size(dim: int) -> int:
+    """Unknowns per particle: sym. tensor components + vector components."""
+    return {1: 2, 2: 5, 3: 9}[dim]
+
+
+@njit(cache=True, parallel=True)
+def symmetric_base_weights(x, nbr, cnt, vol, h, dim):
+    """omega0_ij = 2 V_i V_j (-dW/dr)/r at h_ij = (h_i + h_j)/2 [m^(dim-2)], symmetric in i, j."""
+    n, width = nbr.shape
+    w = np.zeros((n, width))
+    for i in prange(n):
+        for k in range(cnt[i]):
+            j = nbr[i, k]
+            if j == i:
+                continue
+            r2 = 0.0
+            for d in range(dim):
+                dd = x[i, d] - x[j, d]
+                r2 += dd * dd
+            w[i, k] = 2.0 * vol[i] * vol[j] * lucy_minus_dwdr_over_r(math.sqrt(r2), 0.5 * (h[i] + h[j]), dim)
+    return w
+
+
+@njit(cache=True, parallel=True)
+def moment_residual(x, nbr, cnt, w, target, free, dim):
+    """target_i - sum_j w_ij q_ij for free particles (0 for held ones): (N, moment_size)."""
+    n, width = nbr.shape
+    m = target.shape[1]
+    out = np.zeros((n, m))
+    for i in prange(n):
+        if not free[i]:
+            continue
+        q = np.zeros(m)
+        dxv = np.zeros(3)
+        for a in range(m):
+            out[i, a] = target[i, a]
+        for k in range(cnt[i]):
+            j = nbr[i, k]
+            if j == i:
+                continue
+            for d in range(dim):
+                dxv[d] = x[j, d] - x[i, d]
+            _moment_vector(dxv, dim, q)
+            for a in range(m):
+                out[i, a] -= w[i, k] * q[a]
+    return out
+
+
+@njit(cache=True, parallel=True)
+def moment_block_diagonal(x, nbr, cnt, w0, free, dim, m):
+    """D_i = sum_j w0_ij q_ij q_ij^T (the self block of J D J^T), (N, m, m)."""
+    n, width = nbr.shape
+    D = np.zeros((n, m, m))
+    for i in prange(n):
+        if not free[i]:
+            continue
+        q = np.zeros(m)
+        dxv = np.zeros(3)
+        for k in range(cnt[i]):
+            j = nbr[i, k]
+            if j == i:
+                continue
+            for d in range(dim):
+                dxv[d] = x[j, d] - x[i, d]
+            _moment_vector(dxv, dim, q)
+            for a in range(m):
+                for b in range(m):
+                    D[i, a, b] += w0[i, k] * q[a] * q[b]
+    return D
+
+
+@njit(cache=True, inline="always")
+def _pair_multiplier(z, i, j, q, dim, m):
+    """g_ij = z_i.q_ij + z_j.q_ji with q_ji = (m_ij, -x_ji)."""
+    s = 0.0
+    nt = m - dim
+    for a in range(nt):
+        s += (z[i, a] + z[j, a]) * q[a]
+    for a in range(nt, m):
+        s += (z[i, a] - z[j, a]) * q[a]
+    return s
+
+
+@njit(cache=True, parallel=True)
+def moment_system_apply(x, nbr, cnt, w0, free, z, dim, out):
+    """out_i = sum_j w0_ij g_ij(z) q_ij for free i (J D J^T z); 0 for held particles."""
+    n, width = nbr.shape
+    m = z.shape[1]
+    for i in prange(n):
+        for a in range(m):
+            out[i, a] = 0.0
+        if not free[i]:
+            continue
+        q = np.zeros(m)
+        dxv = np.zeros(3)
+        for k in range(cnt[i]):
+            j = nbr[i, k]
+            if j == i:
+                continue
+            for d in range(dim):
+                dxv[d] = x[j, d] - x[i, d]
+            _moment_vector(dxv, dim, q)
+            g = w0[i, k] * _pair_multiplier(z, i, j, q, dim, m)
+            for a in range(m):
+                out[i, a] += g * q[a]
+    return out
+
+
+@njit(cache=True, parallel=True)
+def consistent_pair_weights(x, nbr, cnt, w0, z, dim):
+    """omega_ij = omega0_ij (1 + g_ij(z)) [m^(dim-2)] (symmetric: g_ij = g_ji)."""
+    n, width = nbr.shape
+    m = z.shape[1]
+    w = np.zeros((n, width))
+    for i in prange(n):
+        q = np.zeros(m)
+        dxv = np.zeros(3)
+        for k in range(cnt[i]):
+            j = nbr[i, k]
+            if j == i:
+                continue
+            for d in range(dim):
+                dxv[d] = x[j, d] - x[i, d]
+            _moment_vector(dxv, dim, q)
+            w[i, k] = w0[i, k] * (1.0 + _pair_multiplier(z, i, j, q, dim, m))
+    return w
+
+
+@njit(cache=True, parallel=True)
+def conductances_to_rates(w, nbr, cnt, conductivity, rho, c, vol, fixed):
+    """a_ij = k_ij omega_ij / (m_i c_i) [1/s] with m_i = rho_i V_i, k_ij the harmonic mean;
+    0 for held rows. Then m_i c_i a_ij = k_ij omega_ij is symmetric (energy conserving)."""
+    n, width = nbr.shape
+    a = np.zeros((n, width))
+    for i in prange(n):
+        if fixed[i]:
+            continue
+        ki = conductivity[i]
+        inv = 1.0 / (rho[i] * vol[i] * c[i])
+        for k in range(cnt[i]):
+            j = nbr[i, k]
+            if j == i:
+                continue
+            kj = conductivity[j]
+            kij = 2.0 * ki * kj / (ki + kj) if (ki + kj) > 0.0 else 0.0
+            a[i, k] = kij * w[i, k] * inv
+    return a
+
+
+@njit(cache=True)
+def boundary_heat_power(T, nbr, cnt, a, heat_capacity, held_rows):
+    """Power [W] (per unit depth in 2D, per unit area in 1D) flowing from held particles into
+    free ones: sum over free rows i with a held neighbour j of m_i c_i a_ij (T_j - T_i)."""
+    p = 0.0
+    for r in range(held_rows.shape[0]):
+        i = held_rows[r, 0]
+        k = held_rows[r, 1]
+        j = nbr[i, k]
+        p += heat_capacity[i] * a[i, k] * (T[j] - T[i])
+    return p
+
+
+@njit(cache=True)
+def explicit_heat_steps_ledger(T, work, nbr, cnt, a, src, dt, nsteps, heat_capacity, held_rows):
+    """As :func:`explicit_heat_steps`, also returning the energy [J] that entered through held
+    particles during the steps (forward Euler: exactly dt x the boundary power at each old state)."""
+    cur = T
+    nxt = work
+    serial = T.shape[0] < PARALLEL_MIN_PARTICLES
+    e_in = 0.0
+    for _ in range(nsteps):
+        e_in += dt * boundary_heat_power(cur, nbr, cnt, a, heat_capacity, held_rows)
+        if serial:
+            _explicit_step_serial(cur, nxt, nbr, a, src, dt)
+        else:
+            _explicit_step(cur, nxt, nbr, a, src, dt)
+        cur, nxt = nxt, cur
+    if nsteps % 2 == 1:
+        T[:] = cur
+    return e_in

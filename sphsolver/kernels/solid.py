@@ -294,35 +294,6 @@ def cauchy_stress(S, rho, rho0, K, alpha, T, T0, mech, p, sigma, sigma_th):
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def conduction_rate_moving(x, rho, mass, k, c, fixed, corr, nbr, cnt, h, dim, out):
-    """Heat conduction dT/dt on current positions/densities (paper discrete heat equation):
-    1/(rho_i c_i) sum_j 2 V_j k_ij (-W'/r) g_ij (T_j - T_i) -- returns the pair coefficients
-    a_ij in ``out`` (N, K) so that sub-steps can reuse them. ``h``: per-particle support (N,),
-    pairs use h_ij = (h_i + h_j)/2."""
-    n = x.shape[0]
-    for i in prange(n):
-        if fixed[i]:
-            for kk in range(nbr.shape[1]):
-                out[i, kk] = 0.0
-            continue
-        inv = 1.0 / (rho[i] * c[i])
-        for kk in range(nbr.shape[1]):
-            out[i, kk] = 0.0
-        for kk in range(cnt[i]):
-            j = nbr[i, kk]
-            r2 = 0.0
-            for d in range(dim):
-                dd = x[i, d] - x[j, d]
-                r2 += dd * dd
-            r = math.sqrt(r2)
-            hij = 0.5 * (h[i] + h[j])
-            if r >= hij:
-                continue
-            kij = 2.0 * k[i] * k[j] / (k[i] + k[j])
-            out[i, kk] = 2.0 * (mass[j] / rho[j]) * kij * lucy_minus_dwdr_over_r(r, hij, dim) * corr[i, kk] * inv
-
-
-@njit(cache=True, parallel=True, fastmath=True)
 def _adiabatic_sound_speed(E, K, alpha, T0, c_v, rho, s_m, mech, out):
     """c = sqrt([E + (3 K alpha)^2 T0/(rho c_v)]/(rho s_m)) [m/s]; 0 for thermal-only particles."""
     n = rho.shape[0]

@@ -1,0 +1,222 @@
+"""One builder for the SPH conduction operator (thermal and coupled drivers alike).
+
+Schemes (``numerics.laplacian``):
+
+- ``conservative`` (default): symmetric pair conductances made finite-volume consistent for
+  linear and quadratic fields on every free particle (free faces, edges, corners, material
+  interfaces, mixed spacings), on particle cells that tile the bodies
+  (:mod:`sphsolver.cells`). Energy is conserved to round-off; see docs/thermal-solver.md.
+- ``corrected``: the earlier per-particle tensor correction (accurate, *not* conservative
+  where neighbourhoods are incomplete); kept for comparison.
+- ``paper``: the plain Cleary-Monaghan sum of the paper on uniform lattice volumes (= LAMMPS
+  ``sph/heatconduction``); conservative, biased at h/dx = 1.8 and at free faces.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from .cells import free_surface_moments
+from .kernels.heat import (assemble_conduction_coefficients, conduction_pair_factors, conductances_to_rates,
+                           consistent_pair_weights, laplacian_correction, moment_block_diagonal, moment_residual,
+                           moment_size, moment_system_apply, symmetric_base_weights)
+from .neighbours import build_neighbour_slots
+
+SCHEMES = ("conservative", "corrected", "paper")
+
+#: Tikhonov damping of the multiplier system (relative to its unit Jacobi-scaled diagonal)
+DAMPING = float(__import__("os").environ.get("MDSPH_HEAT_DAMPING", "1e-2"))
+#: passes of the proximal least-change solve
+PROXIMAL_PASSES = int(__import__("os").environ.get("MDSPH_HEAT_PASSES", "8"))
+#: largest multiplier matrix (non-zeros) factorised directly, per dimension (else CG)
+LU_MAX_NNZ = {1: 10**8, 2: 4 * 10**7, 3: 2 * 10**6}
+
+
+@dataclass
+class HeatPairs:
+    nbr: np.ndarray            # (N, K) neighbour slots (padded with i)
+    cnt: np.ndarray            # (N,)
+    a: np.ndarray              # (N, K) rate coefficients [1/s]: dT_i/dt = sum_k a_ik (T_j - T_i)
+    heat_capacity: np.ndarray  # (N,) m_i c_i [J/K] (per unit depth in 2D, per unit area in 1D)
+    volume: np.ndarray         # (N,) cell volumes the operator balances [m^dim]
+    held_rows: np.ndarray      # (P, 2) (i, slot) of free particles' pairs with a held neighbour
+    fallbacks: int             # corrected: isotropic fallbacks; conservative: clipped weights
+    consistency_residual: float  # conservative: max relative moment residual after the solve
+    solver_iterations: int
+
+
+def _held_rows(nbr, cnt, fixed) -> np.ndarray:
+    n, width = nbr.shape
+    slots = np.arange(width)[None, :] < cnt[:, None]
+    held_nb = fixed[nbr] & slots & ~fixed[:, None] & (nbr != np.arange(n)[:, None])
+    i, k = np.nonzero(held_nb)
+    return np.stack([i, k], axis=1).astype(np.int64) if i.size else np.zeros((0, 2), np.int64)
+
+
+def _voigt_targets(vol, area_vec, B, dim) -> np.ndarray:
+    """Per-particle targets in the moment_vector layout: Voigt_sqrt2(V I - B), then -a."""
+    n = vol.shape[0]
+    m = moment_size(dim)
+    t = np.zeros((n, m))
+    S = -B.copy()
+    for d in range(dim):
+        S[:, d, d] += vol
+    if dim == 1:
+        t[:, 0] = S[:, 0, 0]
+    elif dim == 2:
+        t[:, 0], t[:, 1], t[:, 2] = S[:, 0, 0], S[:, 1, 1], np.sqrt(2.0) * S[:, 0, 1]
+    else:
+        t[:, 0], t[:, 1], t[:, 2] = S[:, 0, 0], S[:, 1, 1], S[:, 2, 2]
+        t[:, 3], t[:, 4], t[:, 5] = np.sqrt(2.0) * S[:, 0, 1], np.sqrt(2.0) * S[:, 0, 2], np.sqrt(2.0) * S[:, 1, 2]
+    t[:, m - dim:] = -area_vec
+    return t
+
+
+def consistent_weights(x, nbr, cnt, vol, ext, h_p, fixed, dim, *, rtol: float = 1e-10, maxiter: int = 2000):
+    """Symmetric geometric weights omega_ij [m^(dim-2)] satisfying the cell-balance moment
+    conditions (see kernels.heat) on every free particle. Returns (omega, residual, iterations,
+    clipped)."""
+    x = np.ascontiguousarray(x[:, :dim], dtype=float)
+    n = x.shape[0]
+    m = moment_size(dim)
+    free = ~np.asarray(fixed, dtype=bool)
+    w0 = symmetric_base_weights(x, nbr, cnt, vol, h_p, dim)
+    area_vec, B = free_surface_moments(ext)
+    target = _voigt_targets(vol, area_vec, B, dim)
+    # proximal iterations: each solves the damped least-change problem around the previous
+    # weights; conditions the pairs can meet converge geometrically (by ~DAMPING per pass),
+    # conditions they cannot meet (irregular neighbourhoods) move a bounded step per pass
+    w = w0.copy()
+    slots = np.arange(nbr.shape[1])[None, :] < cnt[:, None]
+    real = slots & (nbr != np.arange(n)[:, None])
+    clipped = 0
+    solver = None
+    for _ in range(PROXIMAL_PASSES):
+        rhs = moment_residual(x, nbr, cnt, w, target, free, dim)
+        if not free.any() or np.abs(rhs[free]).max() <= 1e-13 * np.abs(target[free]).max():
+            break
+        if solver is None:
+            solver = _MultiplierSolver(x, nbr, cnt, w0, free, dim, m, rtol, maxiter)
+        z = solver.solve(rhs)
+        w_new = w + (consistent_pair_weights(x, nbr, cnt, w0, z, dim) - w0)
+        bad = real & (w_new <= 0.05 * w)
+        clipped = int(np.count_nonzero(bad))
+        # keep symmetry (both slots of a pair go the same way) and positivity (maximum principle)
+        w = np.where(bad, 0.05 * w, w_new)
+    iters = [solver.iterations if solver is not None else 0]
+    res = moment_residual(x, nbr, cnt, w, target, free, dim)
+    # relative to the size of each particle's target moments (V for the second, A for the first)
+    nt = m - dim
+    sec = np.abs(res[:, :nt]).max(axis=1) / np.maximum(vol, 1e-300)
+    first_scale = np.maximum(vol ** ((dim - 1) / dim), 1e-300)
+    fst = np.abs(res[:, nt:]).max(axis=1) / first_scale
+    resid = float(max(sec[free].max(initial=0.0), fst[free].max(initial=0.0)))
+    return w, resid, iters[0], clipped
+
+
+def _moment_matrix(x, nbr, cnt, w0, free, dim, m):
+    """The multiplier system J D J^T as a sparse matrix over the free particles' unknowns."""
+    import scipy.sparse as sp
+    n, width = nbr.shape
+    rows_i = np.repeat(np.arange(n), width)
+    cols_j = nbr.ravel()
+    wv = w0.ravel()
+    keep = (wv != 0.0) & free[rows_i] & (cols_j != rows_i)
+    i, j, wv = rows_i[keep], cols_j[keep], wv[keep]
+    d = x[j] - x[i]
+    Q = np.zeros((i.size, m))
+    nt = m - dim
+    if dim == 1:
+        Q[:, 0] = 0.5 * d[:, 0] ** 2
+    elif dim == 2:
+        Q[:, 0], Q[:, 1], Q[:, 2] = 0.5 * d[:, 0] ** 2, 0.5 * d[:, 1] ** 2, np.sqrt(0.5) * d[:, 0] * d[:, 1]
+    else:
+        Q[:, 0], Q[:, 1], Q[:, 2] = 0.5 * d[:, 0] ** 2, 0.5 * d[:, 1] ** 2, 0.5 * d[:, 2] ** 2
+        Q[:, 3], Q[:, 4], Q[:, 5] = (np.sqrt(0.5) * d[:, 0] * d[:, 1], np.sqrt(0.5) * d[:, 0] * d[:, 2],
+                                     np.sqrt(0.5) * d[:, 1] * d[:, 2])
+    Q[:, nt:] = d
+    Qr = Q.copy()
+    Qr[:, nt:] = -d                      # q_ji = (m_ij, x_ij)
+    blocks_ii = wv[:, None, None] * Q[:, :, None] * Q[:, None, :]
+    blocks_ij = wv[:, None, None] * Q[:, :, None] * Qr[:, None, :]
+    a_idx = np.arange(m)
+    r_ii = (i[:, None, None] * m + a_idx[None, :, None]).repeat(m, axis=2)
+    c_ii = (i[:, None, None] * m + a_idx[None, None, :]).repeat(m, axis=1)
+    fj = free[j]
+    r_ij = r_ii[fj]
+    c_ij = (j[fj][:, None, None] * m + a_idx[None, None, :]).repeat(m, axis=1)
+    R = np.concatenate([r_ii.ravel(), r_ij.ravel()])
+    C = np.concatenate([c_ii.ravel(), c_ij.ravel()])
+    V = np.concatenate([blocks_ii.ravel(), blocks_ij[fj].ravel()])
+    return sp.csr_matrix((V, (R, C)), shape=(n * m, n * m))
+
+
+class _MultiplierSolver:
+    """Solves (J D0 J^T + DAMPING diag) z = r for the base weights D0 = omega0 (one matrix for
+    every proximal pass): sparse LU where it is small enough, else conjugate gradients; Jacobi
+    scaled (the unknowns mix units, 1/m^2 and 1/m). Equations no pair can change are dropped."""
+
+    def __init__(self, x, nbr, cnt, w0, free, dim, m, rtol, maxiter):
+        import scipy.sparse as sp
+        n = x.shape[0]
+        self.n, self.m, self.rtol, self.maxiter = n, m, rtol, maxiter
+        A = _moment_matrix(x, nbr, cnt, w0, free, dim, m)
+        diag = A.diagonal()
+        live = diag > 1e-14 * diag.max() if diag.size and diag.max() > 0 else np.zeros(n * m, bool)
+        self.idx = np.flatnonzero(live)
+        Al = A[self.idx][:, self.idx].tocsr()
+        self.s = 1.0 / np.sqrt(Al.diagonal())
+        S = sp.diags(self.s)
+        self.As = (S @ Al @ S + DAMPING * sp.identity(Al.shape[0])).tocsc()
+        self.lu = None
+        if self.As.nnz <= LU_MAX_NNZ[dim]:
+            self.lu = spla.splu(self.As)
+        self.iterations = 0
+
+    def solve(self, rhs):
+        z = np.zeros(self.n * self.m)
+        if self.idx.size == 0:
+            return z.reshape(self.n, self.m)
+        b = rhs.ravel()[self.idx] * self.s
+        if self.lu is not None:
+            y = self.lu.solve(b)
+            self.iterations += 1
+        else:
+            count = [0]
+            y, _ = spla.cg(self.As, b, rtol=self.rtol, maxiter=self.maxiter,
+                           callback=lambda _v: count.__setitem__(0, count[0] + 1))
+            self.iterations += count[0]
+        z[self.idx] = self.s * y
+        return z.reshape(self.n, self.m)
+
+
+def build_heat_pairs(x, *, dim, h_p, fixed, conductivity, rho, c, scheme: str,
+                     lattice_vol, cell_vol=None, ext=None) -> HeatPairs:
+    """Neighbour slots and rate coefficients of the conduction operator for positions ``x``.
+
+    ``lattice_vol``: dx^dim per particle (paper and corrected schemes); ``cell_vol``/``ext``:
+    particle cells (:func:`sphsolver.cells.cell_extents`), required by ``conservative``.
+    """
+    if scheme not in SCHEMES:
+        raise ValueError(f"unknown conduction scheme {scheme!r}; allowed: {', '.join(SCHEMES)}")
+    x = np.ascontiguousarray(x[:, :dim], dtype=float)
+    fixed = np.asarray(fixed, dtype=bool)
+    nbr, cnt = build_neighbour_slots(x, h_p)
+    resid, iters, fallbacks = 0.0, 0, 0
+    if scheme == "conservative":
+        vol = np.asarray(cell_vol, dtype=float)
+        w, resid, iters, fallbacks = consistent_weights(x, nbr, cnt, vol, ext, h_p, fixed, dim)
+        a = conductances_to_rates(w, nbr, cnt, conductivity, rho, c, vol, fixed)
+    else:
+        vol = np.asarray(lattice_vol, dtype=float)
+        F = conduction_pair_factors(x, nbr, cnt, vol, h_p, dim)
+        if scheme == "corrected":
+            corr, status = laplacian_correction(x, nbr, cnt, F, dim)
+            fallbacks = int(np.count_nonzero((status > 0) & ~fixed))
+        else:
+            corr = np.ones_like(F)
+        a = assemble_conduction_coefficients(F, corr, nbr, cnt, conductivity, rho, c, fixed)
+    heat_capacity = rho * vol * c
+    return HeatPairs(nbr, cnt, a, heat_capacity, vol, _held_rows(nbr, cnt, fixed), fallbacks, resid, iters)
