@@ -26,10 +26,17 @@ from .neighbours import build_neighbour_slots
 
 SCHEMES = ("conservative", "corrected", "paper")
 
-#: Tikhonov damping of the multiplier system (relative to its unit Jacobi-scaled diagonal)
-DAMPING = float(__import__("os").environ.get("MDSPH_HEAT_DAMPING", "1e-2"))
+#: Tikhonov damping of the multiplier system (relative to its unit Jacobi-scaled diagonal):
+#: measured on the layered bars (tests/sph/test_conservation.py), 1e-2 keeps irregular
+#: (mixed-spacing) neighbourhoods from driving weights negative while the conditions that can be
+#: met converge over the passes
+DAMPING = 1e-2
 #: passes of the proximal least-change solve
-PROXIMAL_PASSES = int(__import__("os").environ.get("MDSPH_HEAT_PASSES", "8"))
+PROXIMAL_PASSES = 8
+#: a free particle joins the solve when a moment condition misses by more than this (relative)
+ACTIVE_TOL = 1e-6
+#: neighbour rings added around those particles
+ACTIVE_RINGS = 4
 #: largest multiplier matrix (non-zeros) factorised directly, per dimension (else CG)
 LU_MAX_NNZ = {1: 10**8, 2: 4 * 10**7, 3: 2 * 10**6}
 
@@ -88,19 +95,40 @@ def consistent_weights(x, nbr, cnt, vol, ext, h_p, fixed, dim, *, rtol: float = 
     # proximal iterations: each solves the damped least-change problem around the previous
     # weights; conditions the pairs can meet converge geometrically (by ~DAMPING per pass),
     # conditions they cannot meet (irregular neighbourhoods) move a bounded step per pass
-    w = w0.copy()
     slots = np.arange(nbr.shape[1])[None, :] < cnt[:, None]
     real = slots & (nbr != np.arange(n)[:, None])
+    # isotropic pre-scaling: each pair scaled by the mean of its particles' trace ratios; on a
+    # regular interior lattice this alone meets every condition, so the least-change solve only
+    # has to act in bands around faces, held particles, interfaces and spacing changes
+    nt = m - dim
+    r2 = np.zeros_like(w0)
+    for d_ in range(dim):
+        off = x[nbr, d_] - x[:, d_][:, None]
+        r2 += off * off
+    have = 0.5 * np.sum(np.where(real, w0 * r2, 0.0), axis=1)
+    want = dim * vol - np.trace(B, axis1=1, axis2=2)
+    s_iso = np.where(free & (have > 0), want / np.where(have > 0, have, 1.0), 1.0)
+    w = w0 * 0.5 * (s_iso[:, None] + s_iso[nbr])
+    w = np.where(real, w, 0.0)
     clipped = 0
     solver = None
+    active = np.zeros(n, dtype=bool)
+    scale = np.maximum(np.abs(target).max(axis=1), 1e-300)
+    base = w.copy()
     for _ in range(PROXIMAL_PASSES):
         rhs = moment_residual(x, nbr, cnt, w, target, free, dim)
-        if not free.any() or np.abs(rhs[free]).max() <= 1e-13 * np.abs(target[free]).max():
+        off = free & (np.abs(rhs).max(axis=1) > ACTIVE_TOL * scale)
+        if not off.any():
             break
-        if solver is None:
-            solver = _MultiplierSolver(x, nbr, cnt, w0, free, dim, m, rtol, maxiter)
-        z = solver.solve(rhs)
-        w_new = w + (consistent_pair_weights(x, nbr, cnt, w0, z, dim) - w0)
+        if solver is None:   # one band, fixed: growing it every pass spreads the solve over the body
+            grow = active | off
+            for _ring in range(ACTIVE_RINGS):
+                grow = grow | np.any(grow[nbr] & real, axis=1)
+            active = grow & free
+            solver = _MultiplierSolver(x, nbr, cnt, base, active, dim, m, rtol, maxiter,
+                                       iterations=solver.iterations if solver is not None else 0)
+        z = solver.solve(np.where(active[:, None], rhs, 0.0))
+        w_new = w + (consistent_pair_weights(x, nbr, cnt, base, z, dim) - base)
         bad = real & (w_new <= 0.05 * w)
         clipped = int(np.count_nonzero(bad))
         # keep symmetry (both slots of a pair go the same way) and positivity (maximum principle)
@@ -158,7 +186,7 @@ class _MultiplierSolver:
     every proximal pass): sparse LU where it is small enough, else conjugate gradients; Jacobi
     scaled (the unknowns mix units, 1/m^2 and 1/m). Equations no pair can change are dropped."""
 
-    def __init__(self, x, nbr, cnt, w0, free, dim, m, rtol, maxiter):
+    def __init__(self, x, nbr, cnt, w0, free, dim, m, rtol, maxiter, iterations=0):
         import scipy.sparse as sp
         n = x.shape[0]
         self.n, self.m, self.rtol, self.maxiter = n, m, rtol, maxiter
@@ -173,7 +201,7 @@ class _MultiplierSolver:
         self.lu = None
         if self.As.nnz <= LU_MAX_NNZ[dim]:
             self.lu = spla.splu(self.As)
-        self.iterations = 0
+        self.iterations = iterations
 
     def solve(self, rhs):
         z = np.zeros(self.n * self.m)

@@ -154,6 +154,10 @@ class Probe(StrictModel):
         return self
 
 
+#: smallest support ratio accepted for mechanical scenes (docs/tmc-sph.md)
+MECHANICS_MIN_H_OVER_DX = 1.5
+
+
 class Numerics(StrictModel):
     laplacian: Literal["conservative", "corrected", "paper"] = Field(
         "conservative", description="heat conduction operator: 'conservative' (default): symmetric pair conductances, "
@@ -253,7 +257,17 @@ class Scene(StrictModel):
         mech_bodies = [b for b in self.bodies if "mechanical" in (b.physics or self.physics)]
         if mech_bodies and "mechanical" not in self.physics:
             raise ValueError("a body asks for mechanical physics but the scene's physics does not include it")
+        if "thermal" not in self.physics:
+            raise ValueError("physics [mechanical] alone (isothermal mechanics) is not supported: every scene carries "
+                             "temperature and the thermoelastic coupling; use physics: [thermal, mechanical] (with "
+                             "thermal_expansion: 0 for no coupling) or [thermal]")
         if "mechanical" in self.physics:
+            ratio = self.resolution.support / self.resolution.dx
+            if ratio < MECHANICS_MIN_H_OVER_DX:
+                raise ValueError(f"h/dx = {ratio:.3g} is below {MECHANICS_MIN_H_OVER_DX:g}, the smallest support for "
+                                 f"which the solid is validated (at h/dx 1.2 the P-wave front runs about 30% slow: "
+                                 f"too few neighbours for the momentum sums); use h/dx in "
+                                 f"[{MECHANICS_MIN_H_OVER_DX:g}, 4] (the paper uses 1.8)")
             if not mech_bodies:
                 raise ValueError("physics includes mechanical but every body is thermal-only")
             if self.time.integrator == "implicit":

@@ -21,7 +21,7 @@ from . import checkpoint as ckpt
 from . import _threads
 from ._threads import set_threads
 from .analytical import slab_series
-from .kernels.heat import explicit_heat_steps
+from .kernels.heat import explicit_heat_steps_ledger
 from .output import H5MDWriter, VTUSeries
 from .particles import ParticleSet, build_particles
 from .scene import Scene
@@ -198,10 +198,17 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
                                         "laplacian": scene.numerics.laplacian, "integrator": tc.integrator},
                    resume=resume and tc.integrator == "explicit", quiet=quiet)
     static = {"material_id": ps.material_id, "body_id": ps.body_id,
-              "fixed_temperature": ps.fixed.astype(np.int8)}
+              "fixed_temperature": ps.fixed.astype(np.int8),
+              "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume}
+    ledger = {"boundary_J": 0.0}
+    e0 = op.thermal_energy(ps.T_init)
+    balance_series: list[dict] = []
 
     def on_output(k: int, t: float, T: np.ndarray):
-        run.write_output(k, t, ps.x, derived_fields(ps, T), static)
+        bal = energy_balance(op, T, e0, ledger["boundary_J"], t)
+        balance_series.append(bal)
+        run.write_output(k, t, ps.x, derived_fields(ps, T), static,
+                         observables={f"energy/{key}": val for key, val in bal.items() if key != "time_s"})
 
     t_int0 = _time.perf_counter()
     startup = _seconds_since_process_start()
@@ -210,18 +217,20 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         with progress_bar(f"simulate {scene.name}", total=float(scene.time.end), quiet=quiet) as bar:
             if tc.integrator == "explicit":
                 stats = _explicit_with_checkpoints(op, ps, times, dt_max, run, on_output, bounds,
-                                                   scene.numerics.chunk_steps, bar)
+                                                   scene.numerics.chunk_steps, bar, ledger)
                 T = stats.pop("T")
             else:
                 stats = run_implicit(op, ps.T_init.copy(), times, scheme=tc.implicit_scheme, dt=dt_max,
                                      steps_per_output=tc.implicit_steps_per_output, on_output=on_output,
-                                     x=ps.x, bounds=bounds, on_progress=lambda t: bar.update(completed=t))
+                                     x=ps.x, bounds=bounds, on_progress=lambda t: bar.update(completed=t),
+                                     ledger=ledger)
                 T = stats.pop("T")
         ok = True
     finally:
         # keep what was written (last good outputs) even when the run went unstable
         run.close(ok)
     t_int = _time.perf_counter() - t_int0
+    energy_final = energy_balance(op, T, e0, ledger["boundary_J"], float(times[-1]))
 
     hist = probe_history(out_dir / "particles.h5")
     errors = reference_errors(scene, ps, hist)
@@ -247,6 +256,8 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         "particle_steps_per_s": (stats.get("steps_this_process", steps) * ps.n / t_int)
         if t_int > 0 and tc.integrator == "explicit" else None,
         "correction_fallbacks": op.correction_fallbacks,
+        "heat_consistency_residual": op.consistency_residual,
+        "energy_balance": _balance_summary(balance_series, energy_final),
         "output_times_s": times,
         "final_temperature_range_K": [float(np.min(T)), float(np.max(T))],
         "errors_vs_reference": errors,
@@ -259,13 +270,35 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     if not quiet:
         info(f"[green]simulate {scene.name}[/]: {ps.n} particles, {steps} steps, "
              f"{t_int:.2f} s integration", quiet)
+        eb = results["energy_balance"]
+        if not eb["ok"]:
+            info(f"[yellow]energy balance[/]: residual {eb['final']['relative_residual']:.3g} (relative) exceeds "
+                 f"{ENERGY_TOLERANCE:g}" + (" (the 'corrected' scheme is not conservative at free faces)"
+                                            if scene.numerics.laplacian == "corrected" else ""), quiet)
         for name, errs in errors.items():
             txt = ", ".join(f"{e['time']:g} s: {e['max_abs_temperature_error_K']:.3g} K" for e in errs)
             info(f"  max |T - analytical| along '{name}': {txt}", quiet)
     return {"results": results, "files": files, "inputs": material_inputs(ps)}
 
 
-def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, bounds, chunk, bar) -> dict:
+def energy_balance(op, T: np.ndarray, e0: float, boundary_J: float, t: float) -> dict:
+    """The run's energy ledger at time ``t`` [J; J/m in 2D, J/m^2 in 1D]: thermal energy of the
+    free particles, energy that entered through held particles and from sources since t = 0, and
+    the balance residual E(t) - E(0) - boundary - sources."""
+    e = op.thermal_energy(T)
+    src = op.source_power * t
+    resid = e - e0 - boundary_J - src
+    scale = max(abs(boundary_J) + abs(src), 1e-12 * abs(e0), 1e-300)
+    return {"time_s": t, "thermal_energy_J": e, "boundary_energy_J": boundary_J, "source_energy_J": src,
+            "residual_J": resid, "relative_residual": resid / scale}
+
+
+#: a run whose energy balance misses by more than this (relative) says so
+ENERGY_TOLERANCE = 1e-9
+
+
+def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, bounds, chunk, bar,
+                               ledger: dict) -> dict:
     """Forward Euler through ``times`` with checkpoints at chunk boundaries; resumable.
 
     The step count of each output interval is fixed from the interval's span, so a resumed
@@ -278,6 +311,7 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
         meta, arr = run.resumed, run.resumed_arrays
         T[:] = arr["T"]
         k0, done0, step = meta["interval"], meta["done"], meta["step"]
+        ledger["boundary_J"] = float(meta.get("boundary_J", 0.0))
     steps_here = 0
     for k in range(k0, len(times)):
         t_out = times[k]
@@ -289,20 +323,29 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
             done = done0 if k == k0 else 0
             while done < nsteps:
                 m = min(chunk, nsteps - done)
-                explicit_heat_steps(T, work, op.nbr, op.cnt, op.a, op.src, dt, m)
+                ledger["boundary_J"] += explicit_heat_steps_ledger(T, work, op.nbr, op.cnt, op.a, op.src, dt, m,
+                                                                   op.heat_capacity, op.held_rows)
                 done += m
                 step += m
                 steps_here += m
                 check_state(T, step, t_prev + done * dt, ps.x, bounds)
                 bar.update(completed=t_prev + done * dt)
                 if done < nsteps:
-                    run.checkpoint({"t": t_prev + done * dt, "interval": k, "done": done, "step": step},
-                                   {"T": T})
+                    run.checkpoint({"t": t_prev + done * dt, "interval": k, "done": done, "step": step,
+                                    "boundary_J": ledger["boundary_J"]}, {"T": T})
         if k < len(run.frame_times):
             continue
         on_output(k, t_out, T)
-        run.checkpoint({"t": t_out, "interval": k + 1, "done": 0, "step": step}, {"T": T}, force=True)
+        run.checkpoint({"t": t_out, "interval": k + 1, "done": 0, "step": step,
+                        "boundary_J": ledger["boundary_J"]}, {"T": T}, force=True)
     return {"steps": step, "steps_this_process": steps_here, "T": T}
+
+
+def _balance_summary(series: list[dict], final: dict) -> dict:
+    worst = max((abs(b["relative_residual"]) for b in series), default=0.0)
+    worst = max(worst, abs(final["relative_residual"]))
+    return {"final": final, "max_relative_residual": worst, "tolerance": ENERGY_TOLERANCE,
+            "ok": bool(worst <= ENERGY_TOLERANCE)}
 
 
 def make_plots(scene: Scene, ps: ParticleSet, probe_hist: dict, out_dir: Path) -> list[Path]:

@@ -161,7 +161,7 @@ def run_implicit(op: ThermalOperator, T: np.ndarray, times: list[float], *, sche
                  dt: float | None, steps_per_output: int,
                  on_output: Callable[[int, float, np.ndarray], None], x: np.ndarray,
                  bounds: tuple[float, float] | None,
-                 on_progress: Callable[[float], None] | None = None) -> dict:
+                 on_progress: Callable[[float], None] | None = None, ledger: dict | None = None) -> dict:
     """theta-scheme with a sparse LU per distinct dt. Crank-Nicolson (theta = 1/2) starts
     with four backward-Euler quarter steps (Rannacher) so a temperature jump at t = 0 does
     not leave undamped oscillations."""
@@ -179,7 +179,12 @@ def run_implicit(op: ThermalOperator, T: np.ndarray, times: list[float], *, sche
 
     def advance(T, h, theta):
         lu, rhs_m = solver(h, theta)
-        return lu.solve(rhs_m @ T + h * op.src)
+        T_new = lu.solve(rhs_m @ T + h * op.src)
+        if ledger is not None and op.held_rows is not None:
+            # theta-scheme energy change through held particles (exact for this update)
+            ledger["boundary_J"] = ledger.get("boundary_J", 0.0) + h * (
+                theta * op.boundary_power(T_new) + (1.0 - theta) * op.boundary_power(T))
+        return T_new
 
     steps = 0
     t = 0.0

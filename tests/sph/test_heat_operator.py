@@ -120,5 +120,10 @@ def test_heat_source_delivers_exactly_its_power():
     assert abs(np.sum(mass * ps.c * rate)) < 1e-9 * np.sum(mass * ps.c * np.abs(rate))
     assert np.sum(mass * ps.c * op.src) == pytest.approx(1234.0, rel=1e-12)
     src, zeta = heat_source_rate(ps.x, ps.vol, ps.rho, ps.c, ps.fixed, np.array([[0.0731, 0.0457]]),
-                                 np.array([1.0]), ps.h, 2)
+                                 np.array([1.0]), ps.h_p, 2)
     assert zeta[0] > 0
+    # a source whose kernel only reaches held particles delivers nothing: zeta flags it
+    held = np.ones(ps.n, dtype=bool)
+    _, zeta0 = heat_source_rate(ps.x, ps.vol, ps.rho, ps.c, held, np.array([[0.0731, 0.0457]]),
+                                np.array([1.0]), ps.h_p, 2)
+    assert zeta0[0] == 0.0
