@@ -35,6 +35,8 @@ DAMPING = 1e-2
 PROXIMAL_PASSES = 8
 #: a free particle joins the solve when a moment condition misses by more than this (relative)
 ACTIVE_TOL = 1e-6
+#: the passes stop when every condition is met to this (relative)
+CONVERGED_TOL = 1e-13
 #: neighbour rings added around those particles
 ACTIVE_RINGS = 4
 #: largest multiplier matrix (non-zeros) factorised directly, per dimension (else CG)
@@ -117,9 +119,10 @@ def consistent_weights(x, nbr, cnt, vol, ext, h_p, fixed, dim, *, rtol: float = 
     base = w.copy()
     for _ in range(PROXIMAL_PASSES):
         rhs = moment_residual(x, nbr, cnt, w, target, free, dim)
-        off = free & (np.abs(rhs).max(axis=1) > ACTIVE_TOL * scale)
-        if not off.any():
+        miss = np.abs(rhs).max(axis=1) / scale
+        if not free.any() or miss[free].max() <= CONVERGED_TOL:
             break
+        off = free & (miss > ACTIVE_TOL)
         if solver is None:   # one band, fixed: growing it every pass spreads the solve over the body
             grow = active | off
             for _ring in range(ACTIVE_RINGS):

@@ -179,7 +179,17 @@ def test_soft_plate_E_1Pa_alpha_0p02_is_stable(tmp_path):
     assert max(e["max_abs_temperature_error_K"] for e in res["errors_vs_reference"]["centreline"]) < 1.0
 
 
-@pytest.mark.parametrize("h_over_dx", [1.2, 1.5, 2.0, 2.5])
+def test_h_over_dx_below_the_validated_range_is_refused():
+    """At h/dx 1.2 the solid's P-wave front ran ~30% slow: mechanical scenes refuse it."""
+    from conftest import load_yaml, CONFIGS
+    d = load_yaml(CONFIGS / "sph" / "plate2d_thermal_deformation.yaml")
+    d["resolution"] = {"dx": 0.04, "h_over_dx": 1.2}
+    with pytest.raises(Exception) as exc:
+        scene_of(d)
+    assert "h/dx = 1.2" in str(exc.value) and "1.5" in str(exc.value)
+
+
+@pytest.mark.parametrize("h_over_dx", [1.5, 2.0, 2.5])
 def test_h_over_dx_range_runs_stably_or_stops_clearly(h_over_dx, tmp_path):
     from conftest import load_yaml, CONFIGS
     d = load_yaml(CONFIGS / "sph" / "plate2d_thermal_deformation.yaml")
