@@ -105,6 +105,33 @@ def deform_script(ff, *, data: str, timestep_fs: float, temperature: float, seed
     return "\n".join(cmds) + "\n"
 
 
+def deform_chain_scripts(ff, *, data: str, timestep_fs: float, temperature: float, seed: int, axes: str,
+                         erate_per_fs: float, steps: int, thermo_every: int, restart_every: int,
+                         name: str = "run", pre_steps: int = 0, pre_tdamp_fs: float = 100.0) -> tuple[str, str]:
+    """(fresh, resume) inputs of one chained tensile/bulk run (:mod:`mdprops.chain`): the
+    production run starts at step 0, writes ``ckpt/NAME.<step>.restart`` every ``restart_every``
+    steps, may stop at a wall-time budget (``timer timeout``, inserted at the marker line) and
+    then writes a restart; ``resume`` continues from ``{RESTART}`` with
+    ``run N upto start 0 stop N`` and the same ``fix deform`` (whose start box LAMMPS keeps
+    in the restart file), so the box follows the uninterrupted run exactly."""
+    from .chain import RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
+
+    spec = " ".join(f"{a} erate {erate_per_fs:.10g}" for a in axes)
+    prod = ["fix ens all nve", f"fix def all deform 1 {spec} remap x"] + checkpoint_commands(name, restart_every)
+    cmds = start_commands(ff, data=data)
+    cmds += [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
+    if pre_steps > 0:
+        cmds += thermo_commands(thermo_every)
+        cmds += [f"fix pre all nvt temp {temperature:g} {temperature:g} {pre_tdamp_fs:g}", f"run {int(pre_steps)}",
+                 "unfix pre"]
+    cmds += ["reset_timestep 0"] + thermo_commands(thermo_every) + prod
+    cmds += [TIMER_MARK, f"run {int(steps)}"] + finish_commands(name, steps)
+    res = start_commands(ff, restart=RESTART_MARK)
+    res += [f"timestep {timestep_fs:g}"] + thermo_commands(thermo_every) + prod
+    res += [TIMER_MARK, f"run {int(steps)} upto start 0 stop {int(steps)}"] + finish_commands(name, steps)
+    return "\n".join(cmds) + "\n", "\n".join(res) + "\n"
+
+
 def conductivity_script(ff, *, data: str, timestep_fs: float, temperature: float, seed: int,
                         equil_steps: int, tdamp_fs: float, exchange_every: int, nbins: int, swaps: int,
                         production_steps: int, sample_every: int, block_steps: int, thermo_every: int,

@@ -112,12 +112,12 @@ def read_info(path: Path) -> dict[str, float]:
     return {parts[i]: float(parts[i + 1]) for i in range(0, len(parts) - 1, 2)}
 
 
-def task_done(workdir: Path, script: Optional[str] = None) -> Optional[dict]:
+def task_done(workdir: Path, script: Optional[str] = None, name: str = "run") -> Optional[dict]:
     """The done marker of a finished independent run, or None. With ``script``, a finished run is
     only reused when it was made by exactly that input (a changed config reruns it)."""
     p = Path(workdir) / "done.json"
     if script is not None:
-        inp = Path(workdir) / "run.in"
+        inp = Path(workdir) / f"{name}.in"
         if not inp.exists() or inp.read_text() != script:
             return None
     if p.exists():

@@ -2,8 +2,10 @@
 
 tensile: x only (``fix deform x erate``, lateral box fixed, atoms remapped) -> sigma_xx(eps).
 bulk:    x, y and z at the same rate up to a volume increase (paper: 2.5%) -> P(dV/V).
-Each seed is an independent run distributed by the executor; finished seeds are kept on a
-re-run (resume), unfinished ones restart from the equilibrated state.
+Each seed is an independent chained run (:mod:`mdprops.chain`) distributed by the executor:
+checkpoint restarts every ``run.restart_every`` steps, a submission that reaches its wall-time
+budget writes a restart and is resubmitted; finished seeds are kept on a re-run, unfinished
+ones continue from their newest checkpoint.
 """
 from __future__ import annotations
 
@@ -19,11 +21,12 @@ from pydantic import Field
 from mdsph.errors import ConfigError
 
 from .. import analysis, scripts
-from ..engine import read_thermo, run_input
+from ..chain import ChainedRun, chained_thermo, check_checkpoint_grid, parts_of, run_part
+from ..cluster import is_batch, task_settings
 from ..executor import map_tasks
-from ..settings import RunSettings, choose_threads, choose_workers
+from ..settings import choose_threads, choose_workers
 from ..units import ANGSTROM, ATM, FS
-from .common import EquilibratedState, StageBase, figure, mark_done, reset_work, save_figure, task_done, write_h5
+from .common import EquilibratedState, StageBase, figure, reset_work, save_figure, write_h5
 
 
 class DeformBase(StageBase):
@@ -49,48 +52,43 @@ class BulkConfig(DeformBase):
         return int(math.ceil(t / self.timestep_s)) + 1
 
 
-@dataclass
-class DeformTask:
-    workdir: str
-    data: str
-    seed: int
-    script: str
-    settings: dict
-    threads: int
+def _run_task(task: ChainedRun):
+    return run_part(task)
 
 
-def _run_task(task: DeformTask) -> str:
-    wd = Path(task.workdir)
-    if task_done(wd, task.script):
-        return str(wd / "run.log")
-    settings = RunSettings.model_validate(task.settings)
-    log = run_input(task.script, wd, "run", settings, task.threads)
-    mark_done(wd, {"seed": task.seed})
-    return str(log)
-
-
-def _run_seeds(cfg: DeformBase, state: EquilibratedState, work: Path, axes: str, steps: int, quiet: bool, label: str):
-    workers = choose_workers(cfg.run, len(cfg.seeds))
-    threads = choose_threads(cfg.run, workers)
+def build_seed_runs(cfg: DeformBase, state: EquilibratedState, work: Path, axes: str, steps: int,
+                    threads: int, config_path=None) -> list[ChainedRun]:
+    """One chained run per seed (the inputs; nothing is run)."""
+    check_checkpoint_grid(cfg.run.restart_every, cfg.thermo_every, config_path)
+    run_settings = task_settings(cfg.run)
     dt_fs = cfg.timestep_s / FS
     erate_fs = cfg.strain_rate_per_s * FS
-    tasks = []
+    runs = []
     for seed in cfg.seeds:
         wd = work / f"seed_{seed}"
-        wd.mkdir(parents=True, exist_ok=True)
-        script = state.header() + scripts.deform_script(state.force_field, data=str(state.data.resolve()), timestep_fs=dt_fs,
-                                       temperature=cfg.temperature_K, seed=seed, axes=axes, erate_per_fs=erate_fs,
-                                       steps=steps, thermo_every=cfg.thermo_every,
-                                       pre_steps=cfg.pre_equilibration_steps)
-        tasks.append(DeformTask(str(wd), str(state.data), seed, script, cfg.run.model_dump(), threads))
+        fresh, resume = scripts.deform_chain_scripts(
+            state.force_field, data=str(state.data.resolve()), timestep_fs=dt_fs, temperature=cfg.temperature_K,
+            seed=seed, axes=axes, erate_per_fs=erate_fs, steps=steps, thermo_every=cfg.thermo_every,
+            restart_every=cfg.run.restart_every, pre_steps=cfg.pre_equilibration_steps)
+        runs.append(ChainedRun(workdir=str(wd), name="run", script=state.header() + fresh,
+                               resume=state.header() + resume, begin=0, end=steps, thermo_every=cfg.thermo_every,
+                               settings=run_settings.model_dump(), threads=threads, info={"seed": seed}))
+    return runs
+
+
+def _run_seeds(cfg: DeformBase, state: EquilibratedState, work: Path, axes: str, steps: int, quiet: bool, label: str,
+               config_path=None):
+    workers = choose_workers(cfg.run, len(cfg.seeds))
+    threads = 1 if is_batch(cfg.run) else choose_threads(cfg.run, workers)
+    tasks = build_seed_runs(cfg, state, work, axes, steps, threads, config_path)
     t0 = time.perf_counter()
-    logs = map_tasks(_run_task, tasks, cfg.run, label=label, quiet=quiet)
+    subs: list[int] = []
+    map_tasks(_run_task, tasks, cfg.run, label=label, quiet=quiet, work=(state.n_atoms, steps), submissions=subs)
     wall = time.perf_counter() - t0
-    out = []
-    for seed, log in zip(cfg.seeds, logs):
-        # the production run is the last run in the log (after an optional pre-equilibration)
-        out.append(read_thermo(Path(log), last_only=True))
-    return out, wall, threads, workers
+    # the production run, stitched over its chained parts
+    out = [chained_thermo(Path(t.workdir)) for t in tasks]
+    parts = {str(seed): parts_of(Path(t.workdir)) for seed, t in zip(cfg.seeds, tasks)}
+    return out, wall, threads, workers, parts
 
 
 def _check_seeds(cfg: DeformBase, config_path):
@@ -103,7 +101,8 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
     _check_seeds(cfg, config_path)
     state = EquilibratedState(cfg.input)
     work = reset_work(out_dir, force)
-    runs, wall, threads, workers = _run_seeds(cfg, state, work, "x", cfg.steps, quiet, f"tensile {cfg.name}")
+    runs, wall, threads, workers, parts = _run_seeds(cfg, state, work, "x", cfg.steps, quiet, f"tensile {cfg.name}",
+                                                     config_path)
     ds, strains, stresses = {}, [], []
     for seed, th in zip(cfg.seeds, runs):
         lx = analysis.force_evaluation_lengths(th["Lx"], cfg.strain_rate_per_s * cfg.timestep_s)
@@ -140,7 +139,7 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
                "strain_rate_per_s": cfg.strain_rate_per_s, "max_strain": float(grid.max()),
                "small_strain_slope_Pa": slope, "small_strain_slope_seeds_Pa": seed_slopes,
                "small_strain_slope_seed_std_Pa": float(np.std(seed_slopes, ddof=1)) if len(seed_slopes) > 1 else None,
-               "threads": threads, "workers": workers,
+               "threads": threads, "workers": workers, "chain_parts": parts,
                "katom_steps_per_s": n * cfg.steps * len(cfg.seeds) / wall / 1e3 if wall > 0 else None}
     return {"results": results, "files": [Path(out_dir) / "data.h5", plot], "inputs": state.inputs()}
 
@@ -151,7 +150,8 @@ def run_bulk(cfg: BulkConfig, out_dir: Path, *, quiet: bool = False, force: bool
     state = EquilibratedState(cfg.input)
     work = reset_work(out_dir, force)
     steps = cfg.n_steps()
-    runs, wall, threads, workers = _run_seeds(cfg, state, work, "xyz", steps, quiet, f"bulk {cfg.name}")
+    runs, wall, threads, workers, parts = _run_seeds(cfg, state, work, "xyz", steps, quiet, f"bulk {cfg.name}",
+                                                     config_path)
     ds, strains, press = {}, [], []
     for seed, th in zip(cfg.seeds, runs):
         rdt = cfg.strain_rate_per_s * cfg.timestep_s
@@ -185,6 +185,6 @@ def run_bulk(cfg: BulkConfig, out_dir: Path, *, quiet: bool = False, force: bool
                "max_volumetric_strain": float(grid.max()), "bulk_modulus_linear_Pa": k_est,
                "bulk_modulus_seeds_Pa": k_seeds,
                "bulk_modulus_seed_std_Pa": float(np.std(k_seeds, ddof=1)) if len(k_seeds) > 1 else None,
-               "threads": threads, "workers": workers,
+               "threads": threads, "workers": workers, "chain_parts": parts,
                "katom_steps_per_s": n * steps * len(cfg.seeds) / wall / 1e3 if wall > 0 else None}
     return {"results": results, "files": [Path(out_dir) / "data.h5", plot], "inputs": state.inputs()}

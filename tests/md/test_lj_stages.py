@@ -157,7 +157,7 @@ def test_mpi_launcher_and_lmp_engine_agree(fcc):
         with h5py.File(out / "data.h5") as h5:
             curves.append(h5["/seeds/seed_1/stress_xx"][:])
         if sets and "launcher" in sets[0]:
-            assert "1 by 1 by 2 MPI processor grid" in (out / "work" / "seed_1" / "run.log").read_text()
+            assert "1 by 1 by 2 MPI processor grid" in (out / "work" / "seed_1" / "run.p0.log").read_text()
     scale = np.max(np.abs(curves[0]))
     for c in curves[1:]:
         assert np.max(np.abs(c - curves[0])) < 1e-6 * scale

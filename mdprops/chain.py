@@ -1,0 +1,192 @@
+"""Chained LAMMPS runs: checkpoints, resume after a kill, and wall-time-limited submissions.
+
+One independent run (a tensile/bulk seed ...) lives in its own work directory. Its LAMMPS
+input writes a checkpoint restart every ``run.restart_every`` steps and, when the submission
+has a wall-time budget (``run.chain.wall_s``, or the job's remaining time from
+``MDSPH_JOB_DEADLINE`` minus ``run.chain.margin_s``), LAMMPS' ``timer timeout`` stops the run at
+the next thermo step past the budget; the input then writes a restart at that step and the
+task returns :class:`~mdprops.executor.Unfinished`, which the executor resubmits (on a batch
+cluster: to whichever job has time). The next submission reads the newest restart and
+continues with ``run END upto start BEGIN stop END`` (so ``fix deform`` and ramps continue
+exactly as in one run). Files of a chained run ``NAME``:
+
+* ``NAME.in``: the input of an uninterrupted run (identity: a finished run is reused only when
+  this input is unchanged); ``NAME.pK.in/.log``: the submissions; ``chain.json``: their start
+  steps; ``ckpt/NAME.<step>.restart``: checkpoints (the newest kept); ``done.json`` when done.
+
+The thermo rows of the parts are stitched by :func:`chained_thermo`: each part's rows up to the
+step the next part starts from, so every thermo step appears once and the row at a restart
+step is the one computed inside the uninterrupted time loop (a resumed run's first row is
+recomputed at setup; for ``fix deform`` that row belongs to the next box, see
+``analysis.force_evaluation_lengths``).
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+from mdsph.artefacts import atomic_write_json, atomic_write_text
+from mdsph.errors import ConfigError
+
+from .cluster import DEADLINE_ENV
+from .engine import read_thermo, run_input
+from .executor import Unfinished
+from .settings import RunSettings
+
+TIMER_MARK = "# mdsph: wall-time budget"
+RESTART_MARK = "{RESTART}"
+
+
+def budget_s(settings: RunSettings) -> Optional[int]:
+    """Wall-time budget of this submission [s]: ``run.chain.wall_s`` and/or the job's remaining
+    time minus the margin; None: unlimited."""
+    lim = settings.chain.wall_s
+    dl = os.environ.get(DEADLINE_ENV)
+    if dl:
+        try:
+            rem = int(float(dl) - time.time() - settings.chain.margin_s)
+        except ValueError:
+            rem = None
+        if rem is not None:
+            lim = rem if lim is None else min(lim, rem)
+    return lim
+
+
+def checkpoint_commands(name: str, restart_every: int) -> list[str]:
+    return [f"restart {int(restart_every)} ckpt/{name}.*.restart"] if restart_every > 0 else []
+
+
+def finish_commands(name: str, end: int) -> list[str]:
+    """After the (possibly timed-out) run: a restart when it stopped early, and the step reached."""
+    return [f'if "$(step) < {int(end)}" then "write_restart ckpt/{name}.*.restart"',
+            f'print "step $(step)" file {name}.step screen no']
+
+
+def check_checkpoint_grid(restart_every: int, thermo_every: int, config_path) -> None:
+    if restart_every > 0 and restart_every % thermo_every:
+        raise ConfigError(f"{config_path}: key 'run.restart_every': {restart_every} is not a multiple of "
+                          f"thermo_every ({thermo_every}); a resumed run continues on the thermo grid only "
+                          f"from a checkpoint on it")
+
+
+def _checkpoints(wd: Path, name: str, begin: int, end: int) -> list[tuple[int, Path]]:
+    out = []
+    for p in (wd / "ckpt").glob(f"{name}.*.restart"):
+        try:
+            s = int(p.name[len(name) + 1:].split(".")[0])
+        except ValueError:
+            continue
+        if begin < s < end:
+            out.append((s, p))
+    return sorted(out)
+
+
+def _load_chain(wd: Path) -> list[dict]:
+    try:
+        return json.loads((wd / "chain.json").read_text())
+    except (OSError, ValueError):
+        return []
+
+
+@dataclass
+class ChainedRun:
+    """Everything one chained run needs (plain data: it travels to pool/dask workers)."""
+    workdir: str
+    name: str
+    script: str          # fresh start; contains TIMER_MARK before the run
+    resume: str          # from a restart: contains RESTART_MARK and TIMER_MARK
+    begin: int
+    end: int
+    thermo_every: int
+    settings: dict
+    threads: int
+    info: dict
+
+
+def _wipe(wd: Path, name: str) -> None:
+    for p in list(wd.glob(f"{name}.p*.*")) + [wd / "chain.json", wd / "done.json", wd / f"{name}.step"]:
+        if p.exists():
+            p.unlink()
+    shutil.rmtree(wd / "ckpt", ignore_errors=True)
+
+
+def identity(run: ChainedRun) -> str:
+    return run.script.replace(TIMER_MARK + "\n", "")
+
+
+def run_part(run: ChainedRun, on_step: Optional[Callable[[int], None]] = None):
+    """One submission of a chained run: returns the log list when the run is done, else
+    :class:`Unfinished` (the executor resubmits it)."""
+    from .stages.common import mark_done, task_done
+
+    wd = Path(run.workdir)
+    wd.mkdir(parents=True, exist_ok=True)
+    base = identity(run)
+    if task_done(wd, base, name=run.name):
+        return str(wd)
+    inp = wd / f"{run.name}.in"
+    if not inp.exists() or inp.read_text() != base:
+        _wipe(wd, run.name)
+        atomic_write_text(inp, base)
+    settings = RunSettings.model_validate(run.settings)
+    chain = _load_chain(wd)
+    ck = _checkpoints(wd, run.name, run.begin, run.end)
+    start = ck[-1][0] if ck else run.begin
+    budget = budget_s(settings)
+    if budget is not None and budget < 1:
+        return Unfinished(run.workdir, start, run.end, progressed=False)
+    timer = f"timer timeout {int(budget)} every {int(run.thermo_every)}\n" if budget is not None else ""
+    if ck:
+        script = run.resume.replace(RESTART_MARK, f"ckpt/{ck[-1][1].name}")
+    else:
+        script = run.script
+        chain = []            # nothing to continue from: a fresh run (earlier parts are void)
+    script = script.replace(TIMER_MARK + "\n", timer)
+    part = max([e["part"] for e in _load_chain(wd)] + [-1]) + 1
+    chain.append({"part": part, "start": start})
+    atomic_write_json(wd / "chain.json", chain)
+    (wd / "ckpt").mkdir(exist_ok=True)
+    stepfile = wd / f"{run.name}.step"
+    if stepfile.exists():
+        stepfile.unlink()
+    run_input(script, wd, f"{run.name}.p{part}", settings, run.threads, on_step=on_step)
+    try:
+        reached = int(stepfile.read_text().split()[1])
+    except (OSError, ValueError, IndexError):
+        raise ConfigError(f"{stepfile}: the run wrote no step record (see {wd / f'{run.name}.p{part}.log'})") from None
+    for _, p in _checkpoints(wd, run.name, run.begin, run.end + 1)[:-1]:
+        p.unlink()             # keep the newest checkpoint only (disk)
+    if reached >= run.end:
+        mark_done(wd, {**run.info, "parts": len(chain)})
+        return str(wd)
+    return Unfinished(run.workdir, reached, run.end, progressed=reached > start)
+
+
+def chained_thermo(workdir: Path, name: str = "run") -> dict[str, np.ndarray]:
+    """The production run's thermo columns over all parts (each step once)."""
+    wd = Path(workdir)
+    chain = _load_chain(wd)
+    if not chain:
+        return read_thermo(wd / f"{name}.log", last_only=True)
+    pieces = []
+    for i, e in enumerate(chain):
+        th = read_thermo(wd / f"{name}.p{e['part']}.log", last_only=True)
+        s = th["Step"]
+        have = pieces and len(pieces[-1]["Step"]) and pieces[-1]["Step"][-1] >= e["start"]
+        sel = s > e["start"] if (i > 0 and have) else s >= e["start"]
+        if i + 1 < len(chain):
+            sel &= s <= chain[i + 1]["start"]
+        pieces.append({k: v[sel] for k, v in th.items()})
+    keys = [k for k in pieces[0] if all(k in p for p in pieces)]
+    return {k: np.concatenate([p[k] for p in pieces]) for k in keys}
+
+
+def parts_of(workdir: Path) -> int:
+    return len(_load_chain(Path(workdir))) or 1
