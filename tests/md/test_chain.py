@@ -1,0 +1,130 @@
+"""Restart chaining of the tensile/bulk seeds (issue 18) on a small LJ crystal (2,048 atoms).
+
+A wall-time budget of 1 s per submission (``run.chain.wall_s``) makes LAMMPS stop each part at
+a thermo step (``timer timeout``), write a restart, and the executor resubmit the seed until it
+is done. The near-0 K crystal is not chaotic and the restart carries positions, velocities, the
+box and fix deform's start box exactly, so the stitched curves equal the uninterrupted run's:
+the strain (box) grid bit for bit, the stress to 1e-7 of its peak. (Measured: most chained runs
+bit-identical; in one a single row differed by 5e-9 relative -- after a restart LAMMPS rebuilds
+the neighbour lists in another order, which changes the virial sum at round-off.)
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from .conftest import CONFIGS, run_stage
+
+LJ = CONFIGS / "lj"
+SETS = ["seeds=[1, 2]", "steps=5000", "strain_rate_per_s=1.0e8", "thermo_every=100", "run.restart_every=1000"]
+
+
+@pytest.fixture(scope="module")
+def crystal(tmp_path_factory):
+    root = tmp_path_factory.mktemp("chain")
+    run_stage("equilibrate", LJ / "fcc_equilibrate.yaml", root / "eq", "structure.cells=[8, 8, 8]")
+    ref = run_stage("tensile", LJ / "fcc_tensile.yaml", root / "ref", f"input={root / 'eq'}", *SETS,
+                    "run.executor.kind=serial")
+    return root, ref
+
+
+def _curves(out: Path, seeds=(1, 2)):
+    with h5py.File(out / "data.h5") as h5:
+        return {s: (h5[f"/seeds/seed_{s}/strain"][:], h5[f"/seeds/seed_{s}/stress_xx"][:]) for s in seeds}
+
+
+def _assert_same(a: Path, b: Path, seeds=(1, 2)):
+    ca, cb = _curves(a, seeds), _curves(b, seeds)
+    for s in seeds:
+        assert len(ca[s][0]) == 51
+        assert np.array_equal(ca[s][0], cb[s][0]), f"seed {s}: strain grid differs"
+        scale = np.max(np.abs(ca[s][1]))
+        assert np.max(np.abs(ca[s][1] - cb[s][1])) <= 1e-7 * scale, f"seed {s}: stress differs"
+
+
+def test_wall_time_limit_forces_resubmission_with_identical_results(crystal):
+    root, ref = crystal
+    assert ref["results"]["chain_parts"] == {"1": 1, "2": 1}
+    out = root / "chained"
+    s = run_stage("tensile", LJ / "fcc_tensile.yaml", out, f"input={root / 'eq'}", *SETS,
+                  "run.executor.kind=serial", "run.chain.wall_s=1")
+    parts = s["results"]["chain_parts"]
+    assert all(n >= 2 for n in parts.values()), parts            # the budget forced resubmissions
+    work = out / "work" / "seed_1"
+    chain = json.loads((work / "chain.json").read_text())
+    assert chain[0]["start"] == 0 and all(0 < c["start"] < 5000 and c["start"] % 100 == 0 for c in chain[1:])
+    # each later part reads the restart written where the previous one stopped, and continues the ramp
+    p1 = (work / f"run.p{chain[1]['part']}.in").read_text()
+    assert f"read_restart ckpt/run.{chain[1]['start']}.restart" in p1
+    assert "run 5000 upto start 0 stop 5000" in p1 and "velocity" not in p1
+    assert "timer timeout 1 every 100" in p1
+    assert "Timeout" not in (work / "run.in").read_text() and "timer" not in (work / "run.in").read_text()
+    _assert_same(root / "ref", out)
+    assert s["results"]["max_strain"] == ref["results"]["max_strain"]
+
+
+def test_multi_seed_chained_run_on_local_dask_equals_serial(crystal):
+    """Seeds as independent tasks on a dask LocalCluster (2 workers), each resubmitted by the
+    dask path of the executor: same curves as the serial uninterrupted run."""
+    root, ref = crystal
+    out = root / "dask"
+    s = run_stage("tensile", LJ / "fcc_tensile.yaml", out, f"input={root / 'eq'}", *SETS,
+                  "run.executor.kind=dask", "run.executor.workers=2", "run.chain.wall_s=1")
+    assert all(n >= 2 for n in s["results"]["chain_parts"].values())
+    _assert_same(root / "ref", out)
+
+
+def test_bulk_chained_equals_uninterrupted(crystal):
+    root, _ = crystal
+    sets = ["seeds=[1]", "steps=3000", "strain_rate_per_s=1.0e8", "thermo_every=100", "run.restart_every=1000",
+            "run.executor.kind=serial", f"input={root / 'eq'}"]
+    run_stage("bulk", LJ / "fcc_bulk.yaml", root / "bulk_ref", *sets)
+    s = run_stage("bulk", LJ / "fcc_bulk.yaml", root / "bulk_chained", *sets, "run.chain.wall_s=1")
+    assert s["results"]["chain_parts"]["1"] >= 2
+    with h5py.File(root / "bulk_ref" / "data.h5") as a, h5py.File(root / "bulk_chained" / "data.h5") as b:
+        for k in ("volumetric_strain", "pressure"):
+            x, y = a[f"/seeds/seed_1/{k}"][:], b[f"/seeds/seed_1/{k}"][:]
+            assert len(x) == len(y) == 31
+            if k == "volumetric_strain":
+                assert np.array_equal(x, y)
+            assert np.max(np.abs(x - y)) <= 1e-7 * np.max(np.abs(x)), k
+
+
+def test_killed_tensile_resumes_from_its_newest_checkpoint(crystal, tmp_path):
+    """SIGKILL the whole stage (CLI + LAMMPS) after the first checkpoint, run the same command
+    again: the seed continues from the checkpoint, the curve equals the uninterrupted one."""
+    root, _ = crystal
+    out = tmp_path / "killed"
+    cmd = [str(Path(sys.executable).parent / "mdsph"), "tensile", str(LJ / "fcc_tensile.yaml"), "--out", str(out),
+           "--quiet", "--set", f"input={root / 'eq'}", "--set", "seeds=[1]", "--set", "run.executor.kind=serial",
+           *[x for s in SETS[1:] for x in ("--set", s)]]
+    env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="passive")
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    ck = out / "work" / "seed_1" / "ckpt"
+    try:
+        t0 = time.time()
+        while not (ck.exists() and list(ck.glob("run.*.restart"))):
+            assert proc.poll() is None, proc.stderr.read().decode()[-800:]
+            assert time.time() - t0 < 120, "no checkpoint appeared"
+            time.sleep(0.02)
+        time.sleep(0.2)
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert not (out / "summary.json").exists()
+    subprocess.run(cmd, env=env, check=True, capture_output=True)
+    chain = json.loads((out / "work" / "seed_1" / "chain.json").read_text())
+    assert len(chain) == 2 and chain[1]["start"] % 1000 == 0 and 0 < chain[1]["start"] < 5000
+    _assert_same(root / "ref", out, seeds=(1,))
