@@ -91,3 +91,4 @@ from . import fit_command  # noqa: E402,F401
 from . import md_commands  # noqa: E402,F401
 from . import study_command  # noqa: E402,F401
 from . import fdm_command  # noqa: E402,F401
+from . import plan_command  # noqa: E402,F401

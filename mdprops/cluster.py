@@ -112,8 +112,8 @@ def task_settings(settings: RunSettings) -> RunSettings:
     return settings.model_copy(update={"launcher": launcher, "threads": 1})
 
 
-def _gb(n: int) -> str:
-    return f"{int(math.ceil(n / 1024 ** 3))}GB"
+def _gib(n: int) -> int:
+    return int(math.ceil(n / 1024 ** 3))
 
 
 def jobqueue_kwargs(settings: RunSettings, plan: JobPlan, name: str = "mdsph") -> dict:
@@ -126,9 +126,9 @@ def jobqueue_kwargs(settings: RunSettings, plan: JobPlan, name: str = "mdsph") -
     # the worker retires just before the job's end (the task stopped margin_s before it)
     lifetime = max(60, plan.walltime_s - max(30, settings.chain.margin_s // 2))
     kw = {
-        "name": name,
+        "name": name, "job_name": f"mdsph-{name}",
         "cores": 1, "processes": 1,            # one single-threaded worker: one task at a time per job
-        "memory": _gb(plan.memory_per_node),
+        "memory": f"{_gib(plan.memory_per_node)}GiB",
         "walltime": plan.walltime,
         "job_script_prologue": prologue,
         "worker_extra_args": ["--lifetime", f"{lifetime}s", "--lifetime-stagger", "0s"],
@@ -146,12 +146,12 @@ def jobqueue_kwargs(settings: RunSettings, plan: JobPlan, name: str = "mdsph") -
             extra.append("--exclusive")
         if d.qos:
             extra.append(f"--qos={d.qos}")
-        kw["job_mem"] = _gb(plan.memory_per_node).replace("GB", "G")
+        kw["job_mem"] = f"{_gib(plan.memory_per_node)}G"
         kw["job_directives_skip"] = ["-n 1", "--cpus-per-task"]
         kw["job_extra_directives"] = extra + list(d.extra_directives)
     else:  # pbs
         kw["resource_spec"] = (f"select={plan.nodes}:ncpus={plan.cores_per_node}:mpiprocs={plan.cores_per_node}"
-                               f":mem={_gb(plan.memory_per_node)}")
+                               f":mem={_gib(plan.memory_per_node)}gb")
         kw["job_extra_directives"] = list(d.extra_directives)
     return kw
 

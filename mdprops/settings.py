@@ -68,9 +68,11 @@ class DaskSettings(StrictModel):
     python: Optional[str] = Field(None, description="jobqueue: python on the compute nodes (default: this interpreter; the venv must be on a shared file system)")
     log_directory: Optional[str] = Field(None, description="jobqueue: where the job scripts' stdout/stderr go")
 
-    @field_validator("walltime", "max_walltime")
+    @field_validator("walltime", "max_walltime", mode="before")
     @classmethod
     def _hms(cls, v):
+        if isinstance(v, int) and not isinstance(v, bool):   # YAML 1.1 reads 48:00:00 as 172800 (seconds)
+            return format_hms(v)
         if v == "auto":
             return v
         parse_hms(v)

@@ -85,6 +85,37 @@ class EquilibrateConfig(StrictModel):
     run: RunSettings = Field(default_factory=RunSettings)
 
 
+def segment_input(cfg: EquilibrateConfig, k: int, begin: int, start: str, resume: bool) -> str:
+    """LAMMPS input of segment ``k`` (steps ``begin`` ... ``begin + steps``) from restart ``start``."""
+    seg = cfg.segments[k]
+    dt_fs = seg.timestep_s / FS
+    t_a, t_b = seg.temps()
+    p_a, p_b = seg.pressures_atm()
+    tdamp = (seg.tdamp_s / FS) if seg.tdamp_s else 100 * dt_fs
+    pdamp = (seg.pdamp_s / FS) if seg.pdamp_s else 1000 * dt_fs
+    return scripts.segment_script(
+        cfg.force_field, restart=start, timestep_fs=dt_fs,
+        ensemble_cmd=scripts.ensemble_fix(seg.ensemble, t_a, t_b, tdamp, p_a, p_b, pdamp, seg.couple),
+        steps_total=seg.steps, step_begin=begin, step_end=begin + seg.steps, resume=resume,
+        velocity=scripts.velocity_command(t_a, cfg.velocity_seed) if k == 0 else None,
+        thermo_every=cfg.thermo_every, restart_every=cfg.run.restart_every,
+        ckpt_pattern=f"ckpt/seg{k}.*.restart", out_restart=f"seg{k}.restart",
+        out_data=f"seg{k}.data", info=f"seg{k}.info")
+
+
+def minimize_input(cfg: EquilibrateConfig) -> str:
+    m = cfg.minimize
+    script = scripts.minimize_script(
+        cfg.force_field, "structure.data", replicate_of(cfg.structure), m.etol if m.enabled else 0.0,
+        m.ftol_N / (4184.0 / 6.02214076e23 / ANGSTROM) if m.enabled else 0.0,
+        m.maxiter if m.enabled else 0, m.maxeval if m.enabled else 0,
+        None if m.box_relax_pressure_Pa is None else m.box_relax_pressure_Pa / ATM,
+        "min.restart", "min.data", "min.info", cfg.thermo_every)
+    if not m.enabled:
+        script = script.replace("minimize 0 0 0 0\n", "run 0\n")
+    return script
+
+
 def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = False, force: bool = False,
                     config_path: Optional[str] = None) -> dict:
     t0 = time.perf_counter()
@@ -108,15 +139,7 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
 
     # --- minimisation
     if not (work / "min.info").exists():
-        m = cfg.minimize
-        script = scripts.minimize_script(
-            ff, "structure.data", replicate, m.etol if m.enabled else 0.0,
-            m.ftol_N / (4184.0 / 6.02214076e23 / ANGSTROM) if m.enabled else 0.0,
-            m.maxiter if m.enabled else 0, m.maxeval if m.enabled else 0,
-            None if m.box_relax_pressure_Pa is None else m.box_relax_pressure_Pa / ATM,
-            "min.restart", "min.data", "min.info", cfg.thermo_every)
-        if not m.enabled:
-            script = script.replace("minimize 0 0 0 0\n", "run 0\n")
+        script = minimize_input(cfg)
         with progress_bar("equilibrate: minimise", total=1, quiet=quiet) as bar:
             run_input(script, work, "min", cfg.run, threads)
             bar.update(completed=1)
@@ -150,18 +173,7 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
                 ckpts = [c for c in ckpts if begin < c[0] < end]
                 resume = bool(ckpts)
                 start = f"ckpt/{ckpts[-1][1].name}" if resume else prev
-                t_a, t_b = seg.temps()
-                p_a, p_b = seg.pressures_atm()
-                tdamp = (seg.tdamp_s / FS) if seg.tdamp_s else 100 * dt_fs
-                pdamp = (seg.pdamp_s / FS) if seg.pdamp_s else 1000 * dt_fs
-                script = scripts.segment_script(
-                    ff, restart=start, timestep_fs=dt_fs,
-                    ensemble_cmd=scripts.ensemble_fix(seg.ensemble, t_a, t_b, tdamp, p_a, p_b, pdamp, seg.couple),
-                    steps_total=seg.steps, step_begin=begin, step_end=end, resume=resume,
-                    velocity=scripts.velocity_command(t_a, cfg.velocity_seed) if k == 0 else None,
-                    thermo_every=cfg.thermo_every, restart_every=cfg.run.restart_every,
-                    ckpt_pattern=f"ckpt/seg{k}.*.restart", out_restart=f"seg{k}.restart",
-                    out_data=f"seg{k}.data", info=f"seg{k}.info")
+                script = segment_input(cfg, k, begin, start, resume)
                 (work / "ckpt").mkdir(exist_ok=True)
                 part = len(logs)
                 if resume:

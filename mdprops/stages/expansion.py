@@ -21,6 +21,7 @@ from mdsph.progress import progress_bar
 
 from .. import analysis, scripts
 from ..engine import read_thermo, run_input
+from ..cluster import is_batch, task_settings
 from ..executor import map_tasks
 from ..settings import RunSettings, choose_threads, choose_workers
 from ..units import ANGSTROM, ATM, FS
@@ -95,8 +96,9 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
             t0=cfg.reference_temperature_K, t1=float(T), p_atm=p_atm, tdamp_fs=cfg.tdamp_s / FS,
             pdamp_fs=cfg.pdamp_s / FS, ramp_steps=cfg.ramp_steps, hold_steps=cfg.hold_steps,
             thermo_every=cfg.thermo_every, seed=None, out_data=None, couple=cfg.couple)
-        tasks.append(_Task(str(wd), script, cfg.run.model_dump(), threads))
-    logs = map_tasks(_run, tasks, cfg.run, label=f"expansion {cfg.name}", quiet=quiet)
+        tasks.append(_Task(str(wd), script, task_settings(cfg.run).model_dump(), 1 if is_batch(cfg.run) else threads))
+    logs = map_tasks(_run, tasks, cfg.run, label=f"expansion {cfg.name}", quiet=quiet,
+                     work=(state.n_atoms, cfg.ramp_steps + cfg.hold_steps))
     wall = time.perf_counter() - t0w
     rows = [(cfg.reference_temperature_K, _tail(read_thermo(ref_dir / "run.log", last_only=True), cfg.average_fraction))]
     for T, log in zip(cfg.temperatures_K, logs):

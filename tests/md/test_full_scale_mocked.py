@@ -58,6 +58,8 @@ class FakeLammps:
             elif w[0] == "write_data":
                 (workdir / w[1]).write_text(
                     f"fake\n\n202752 atoms\n4 atom types\n\n0 {L_BOX} xlo xhi\n0 {L_BOX} ylo yhi\n0 {L_BOX} zlo zhi\n\nMasses\n")
+            elif w[0] == "print" and "file" in w and w[1] == '"step':
+                (workdir / w[w.index("file") + 1]).write_text(f"step {step}\n")
             elif w[0] == "print" and "file" in w:
                 path = w[w.index("file") + 1]
                 (workdir / path).write_text(f"natoms 202752 mass 1943193.6 vol {L_BOX ** 3} lx {L_BOX} ly {L_BOX} "
@@ -94,12 +96,13 @@ class FakeLammps:
 def mocked(tmp_path_factory):
     mp = pytest.MonkeyPatch()
     fake = FakeLammps()
+    import mdprops.chain as ch
     import mdprops.stages.conductivity as c
     import mdprops.stages.deform as d
     import mdprops.stages.equilibrate as e
     import mdprops.stages.expansion as x
 
-    for mod in (c, d, e, x):
+    for mod in (c, ch, e, x):
         mp.setattr(mod, "run_input", fake)
 
     def fake_structure(st, ff, path, quiet=True):
