@@ -10,4 +10,4 @@ timestep_s: 1.0e-16
 thermo_every: 100
 run:
   threads: auto
-  executor: {kind: process, workers: auto}   # or {kind: dask, dask: {cluster: slurm, jobs: 8, cores: 32}}
+  executor: {kind: process, workers: auto}   # cluster: {kind: dask, dask: {cluster: slurm, nodes: 4, cores: 128}} (docs/cluster.md)
