@@ -76,14 +76,20 @@ def segment_script(ff, *, restart: str, timestep_fs: float, ensemble_cmd: str, s
     cmds.append(ensemble_cmd)
     if restart_every > 0:
         cmds.append(f"restart {int(restart_every)} {ckpt_pattern}")
+    from .chain import TIMER_MARK
+
+    cmds.append(TIMER_MARK)           # a wall-time budget (timer timeout) goes here, or nothing
     if resume:
         cmds.append(f"run {int(step_end)} upto start {int(step_begin)} stop {int(step_end)}")
     else:
         cmds.append(f"run {int(steps_total)}")
+    # stopped at the budget: a checkpoint at this step, and not the segment's outputs
+    cmds.append(f'if "$(step) < {int(step_end)}" then "write_restart {ckpt_pattern}" "jump SELF unfinished"')
     cmds.append(f"write_restart {out_restart}")
     if out_data:
         cmds.append(f"write_data {out_data} nocoeff")
     cmds.append(info_command(info))
+    cmds.append("label unfinished")
     return "\n".join(cmds) + "\n"
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import shutil
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, Optional, Union
 
@@ -16,11 +17,14 @@ from pydantic import Field, model_validator
 
 from mdsph.artefacts import atomic_write_json, input_record
 from mdsph.config import StrictModel
-from mdsph.errors import ConfigError
+from mdsph.errors import ConfigError, MdsphError
 from mdsph.progress import info, progress_bar
 
 from .. import analysis, scripts
+from ..chain import TIMER_MARK, budget_s
+from ..cluster import is_batch, task_settings
 from ..engine import read_thermo, run_input
+from ..executor import map_tasks
 from ..forcefield import MEMORY_KEYS, ForceField, ReaxFF
 from ..settings import RunSettings, choose_threads
 from ..structure import Structure, build_structure, replicate_of
@@ -85,6 +89,26 @@ class EquilibrateConfig(StrictModel):
     run: RunSettings = Field(default_factory=RunSettings)
 
 
+@dataclass
+class SegmentTask:
+    workdir: str
+    name: str
+    script: str
+    settings: dict
+    threads: int
+    thermo_every: int
+
+
+def run_segment_part(task: SegmentTask, on_step=None) -> None:
+    """One submission of a segment: with a wall-time budget (``run.chain``) LAMMPS stops at a
+    thermo step and writes a checkpoint there instead of the segment's outputs."""
+    settings = RunSettings.model_validate(task.settings)
+    budget = budget_s(settings)
+    timer = "" if budget is None else f"timer timeout {max(1, int(budget))} every {task.thermo_every}\n"
+    run_input(task.script.replace(TIMER_MARK + "\n", timer), Path(task.workdir), task.name, settings, task.threads,
+              on_step=on_step)
+
+
 def segment_input(cfg: EquilibrateConfig, k: int, begin: int, start: str, resume: bool) -> str:
     """LAMMPS input of segment ``k`` (steps ``begin`` ... ``begin + steps``) from restart ``start``."""
     seg = cfg.segments[k]
@@ -141,7 +165,15 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
     if not (work / "min.info").exists():
         script = minimize_input(cfg)
         with progress_bar("equilibrate: minimise", total=1, quiet=quiet) as bar:
-            run_input(script, work, "min", cfg.run, threads)
+            if is_batch(cfg.run):
+                from ..plan import structure_atoms
+
+                task = SegmentTask(str(work), "min", script, task_settings(cfg.run).model_dump(), 1, cfg.thermo_every)
+                map_tasks(run_segment_part, [task], cfg.run, label="equilibrate min", quiet=True,
+                          work=(structure_atoms(cfg.structure) if cfg.structure.kind != "data" else 1,
+                                max(1, cfg.minimize.maxiter)))
+            else:
+                run_input(script, work, "min", cfg.run, threads)
             bar.update(completed=1)
     minfo = read_info(work / "min.info")
     n_atoms = int(minfo["natoms"])
@@ -167,28 +199,42 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
                 raise ConfigError(
                     f"{config_path}: key 'segments.{k}': {out_dir / 'work'} holds segment {k} ({seg.name}) made "
                     f"with other settings; use the config that made it, another --out, or --force to start over")
-            if not done.exists():
+            stalled = 0
+            while not done.exists():
                 ckpts = sorted(((int(p.name.split(".")[1]), p) for p in (work / "ckpt").glob(f"seg{k}.*.restart")),
                                key=lambda x: x[0])
                 ckpts = [c for c in ckpts if begin < c[0] < end]
                 resume = bool(ckpts)
                 start = f"ckpt/{ckpts[-1][1].name}" if resume else prev
+                from_step = ckpts[-1][0] if resume else begin
                 script = segment_input(cfg, k, begin, start, resume)
                 (work / "ckpt").mkdir(exist_ok=True)
                 part = len(logs)
                 if resume:
                     info(f"segment {seg.name}: resuming from step {ckpts[-1][0]}", quiet)
                 tw = time.perf_counter()
-                run_input(script, work, f"seg{k}.p{part}", cfg.run, threads,
-                          on_step=lambda s, b=begin: bar.update(completed=s))
+                task = SegmentTask(str(work), f"seg{k}.p{part}", script, task_settings(cfg.run).model_dump(),
+                                   1 if is_batch(cfg.run) else threads, cfg.thermo_every)
+                if is_batch(cfg.run):      # one job per part (wall time and memory sized for the segment)
+                    map_tasks(run_segment_part, [task], cfg.run, label=f"equilibrate seg{k}", quiet=True,
+                              work=(n_atoms, end - from_step))
+                else:
+                    run_segment_part(task, on_step=lambda s, b=begin: bar.update(completed=s))
                 md_wall += time.perf_counter() - tw
-                steps_run += end - (ckpts[-1][0] if resume else begin)
                 logs.append(work / f"seg{k}.p{part}.log")
-                atomic_write_json(spec_path, spec)
-                # keep only the newest checkpoint of a finished segment (disk)
-                old = sorted((work / "ckpt").glob(f"seg{k}.*.restart"), key=lambda p: int(p.name.split(".")[1]))
-                for c in old[:-1]:
-                    c.unlink()
+                newest = max([int(p.name.split(".")[1]) for p in (work / "ckpt").glob(f"seg{k}.*.restart")] + [from_step])
+                reached = end if done.exists() else min(newest, end)
+                steps_run += reached - from_step
+                stalled = 0 if reached > from_step else stalled + 1
+                if stalled >= cfg.run.chain.max_stalled:
+                    raise MdsphError(f"{work}: segment {k} resubmitted {stalled} times without progress; the wall-time "
+                                     f"budget (run.chain.wall_s / job wall time minus run.chain.margin_s) is too short")
+                if done.exists():
+                    atomic_write_json(spec_path, spec)
+                    # keep only the newest checkpoint of a finished segment (disk)
+                    old = sorted((work / "ckpt").glob(f"seg{k}.*.restart"), key=lambda p: int(p.name.split(".")[1]))
+                    for c in old[:-1]:
+                        c.unlink()
             bar.update(completed=end)
             th = [read_thermo(p) for p in logs]
             cols = {key: np.concatenate([t[key] for t in th]) for key in ("Step", "Temp", "Press", "Density", "Volume", "Lx", "Ly", "Lz")}

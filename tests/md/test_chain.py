@@ -128,3 +128,42 @@ def test_killed_tensile_resumes_from_its_newest_checkpoint(crystal, tmp_path):
     chain = json.loads((out / "work" / "seed_1" / "chain.json").read_text())
     assert len(chain) == 2 and chain[1]["start"] % 1000 == 0 and 0 < chain[1]["start"] < 5000
     _assert_same(root / "ref", out, seeds=(1,))
+
+
+EQ_CHAIN = """\
+name: lj_fcc_chain
+smoke: true
+structure: {kind: fcc, cells: [8, 8, 8], reduced_density: 1.05}
+force_field: {kind: lj, cutoff_sigma: 2.5}
+minimize: {etol: 0.0, ftol_N: 1.0e-16, maxiter: 2000, maxeval: 20000, box_relax_pressure_Pa: 0.0}
+segments:
+  - {name: nvt_ramp, ensemble: nvt, steps: 3000, timestep_s: 1.0e-14, temperature_K: [0.01, 1.0], tdamp_s: 1.0e-12}
+  - {name: npt_hold, ensemble: npt, steps: 3000, timestep_s: 1.0e-14, temperature_K: 1.0, pressure_Pa: 0.0, tdamp_s: 1.0e-12, pdamp_s: 1.0e-11}
+thermo_every: 100
+tail_fraction: 1.0
+run: {threads: 1, restart_every: 1000}
+"""
+
+
+def test_equilibrate_segments_chain_under_a_wall_time_budget(tmp_path):
+    """An NVT temperature ramp and an NPT hold, each stopped at a 1 s budget and continued from
+    the restart written there (``run N upto start B stop N``: the ramp continues exactly): the
+    trace equals the uninterrupted run's (measured: bit-identical; tolerance 1e-7 as above)."""
+    cfg = tmp_path / "eq.yaml"
+    cfg.write_text(EQ_CHAIN)
+    run_stage("equilibrate", cfg, tmp_path / "ref")
+    run_stage("equilibrate", cfg, tmp_path / "chained", "run.chain.wall_s=1")
+    work = tmp_path / "chained" / "work"
+    for k, (begin, end) in enumerate([(0, 3000), (3000, 6000)]):
+        parts = sorted(work.glob(f"seg{k}.p*.in"))
+        assert len(parts) >= 2, f"segment {k} was not resubmitted"
+        later = parts[1].read_text()
+        assert f"run {end} upto start {begin} stop {end}" in later and "timer timeout 1 every 100" in later
+        assert "velocity" not in later
+        # a part that stopped early wrote a checkpoint, not the segment's outputs
+        assert 'if "$(step) < %d" then "write_restart ckpt/seg%d.*.restart" "jump SELF unfinished"' % (end, k) in later
+    with h5py.File(tmp_path / "ref" / "data.h5") as a, h5py.File(tmp_path / "chained" / "data.h5") as b:
+        assert a["/trace/step"][:].tolist() == b["/trace/step"][:].tolist() == list(range(0, 6001, 100))
+        for key in ("temperature", "pressure", "density", "lx"):
+            x, y = a[f"/trace/{key}"][:], b[f"/trace/{key}"][:]
+            assert np.max(np.abs(x - y)) <= 1e-7 * np.max(np.abs(x)), key
