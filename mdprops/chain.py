@@ -28,7 +28,7 @@ import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 
@@ -42,6 +42,7 @@ from .settings import RunSettings
 
 TIMER_MARK = "# mdsph: wall-time budget"
 RESTART_MARK = "{RESTART}"
+PART_MARK = "{PART}"
 
 
 def budget_s(settings: RunSettings) -> Optional[int]:
@@ -63,10 +64,14 @@ def checkpoint_commands(name: str, restart_every: int) -> list[str]:
     return [f"restart {int(restart_every)} ckpt/{name}.*.restart"] if restart_every > 0 else []
 
 
-def finish_commands(name: str, end: int) -> list[str]:
-    """After the (possibly timed-out) run: a restart when it stopped early, and the step reached."""
-    return [f'if "$(step) < {int(end)}" then "write_restart ckpt/{name}.*.restart"',
-            f'print "step $(step)" file {name}.step screen no']
+def finish_commands(name: str, end: int, final: Sequence[str] = ()) -> list[str]:
+    """After the (possibly timed-out) run: a restart when it stopped early, else the ``final``
+    commands (outputs of a finished run); then the step reached."""
+    if not final:
+        return [f'if "$(step) < {int(end)}" then "write_restart ckpt/{name}.*.restart"',
+                f'print "step $(step)" file {name}.step screen no']
+    return [f'if "$(step) < {int(end)}" then "write_restart ckpt/{name}.*.restart" "jump SELF unfinished"',
+            *final, "label unfinished", f'print "step $(step)" file {name}.step screen no']
 
 
 def check_checkpoint_grid(restart_every: int, thermo_every: int, config_path) -> None:
@@ -108,6 +113,13 @@ class ChainedRun:
     settings: dict
     threads: int
     info: dict
+    grid: int = 0        # resume only from checkpoints at begin + multiples of grid (0: any)
+
+
+@dataclass
+class ChainSequence:
+    """Chained runs done one after another in one task (e.g. a ramp, then a hold)."""
+    runs: list
 
 
 def _wipe(wd: Path, name: str) -> None:
@@ -121,9 +133,10 @@ def identity(run: ChainedRun) -> str:
     return run.script.replace(TIMER_MARK + "\n", "")
 
 
-def run_part(run: ChainedRun, on_step: Optional[Callable[[int], None]] = None):
-    """One submission of a chained run: returns the log list when the run is done, else
-    :class:`Unfinished` (the executor resubmits it)."""
+def run_part(run: ChainedRun, on_step: Optional[Callable[[int], None]] = None, deadline: Optional[float] = None):
+    """One submission of a chained run: returns the work dir when the run is done, else
+    :class:`Unfinished` (the executor resubmits it). ``deadline``: time.monotonic() by which this
+    submission must stop (default: from :func:`budget_s`)."""
     from .stages.common import mark_done, task_done
 
     wd = Path(run.workdir)
@@ -137,9 +150,13 @@ def run_part(run: ChainedRun, on_step: Optional[Callable[[int], None]] = None):
         atomic_write_text(inp, base)
     settings = RunSettings.model_validate(run.settings)
     chain = _load_chain(wd)
-    ck = _checkpoints(wd, run.name, run.begin, run.end)
+    ck = [c for c in _checkpoints(wd, run.name, run.begin, run.end)
+          if not run.grid or (c[0] - run.begin) % run.grid == 0]
     start = ck[-1][0] if ck else run.begin
-    budget = budget_s(settings)
+    if deadline is None:
+        budget = budget_s(settings)
+    else:
+        budget = int(round(deadline - time.monotonic()))
     if budget is not None and budget < 1:
         return Unfinished(run.workdir, start, run.end, progressed=False)
     timer = f"timer timeout {int(budget)} every {int(run.thermo_every)}\n" if budget is not None else ""
@@ -148,8 +165,8 @@ def run_part(run: ChainedRun, on_step: Optional[Callable[[int], None]] = None):
     else:
         script = run.script
         chain = []            # nothing to continue from: a fresh run (earlier parts are void)
-    script = script.replace(TIMER_MARK + "\n", timer)
     part = max([e["part"] for e in _load_chain(wd)] + [-1]) + 1
+    script = script.replace(TIMER_MARK + "\n", timer).replace(PART_MARK, str(part))
     chain.append({"part": part, "start": start})
     atomic_write_json(wd / "chain.json", chain)
     (wd / "ckpt").mkdir(exist_ok=True)
@@ -161,31 +178,68 @@ def run_part(run: ChainedRun, on_step: Optional[Callable[[int], None]] = None):
         reached = int(stepfile.read_text().split()[1])
     except (OSError, ValueError, IndexError):
         raise ConfigError(f"{stepfile}: the run wrote no step record (see {wd / f'{run.name}.p{part}.log'})") from None
-    for _, p in _checkpoints(wd, run.name, run.begin, run.end + 1)[:-1]:
-        p.unlink()             # keep the newest checkpoint only (disk)
+    cks = _checkpoints(wd, run.name, run.begin, run.end + 1)
+    on_grid = [c for c in cks if not run.grid or (c[0] - run.begin) % run.grid == 0]
+    keep = {p for _, p in cks[-1:] + on_grid[-1:]}
+    for _, p in cks:
+        if p not in keep:
+            p.unlink()             # keep the newest checkpoint (and the newest on the grid) only: disk
     if reached >= run.end:
         mark_done(wd, {**run.info, "parts": len(chain)})
         return str(wd)
-    return Unfinished(run.workdir, reached, run.end, progressed=reached > start)
+    progressed = reached > start and (not run.grid or any(c[0] > start for c in on_grid))
+    return Unfinished(run.workdir, reached, run.end, progressed=progressed)
 
 
-def chained_thermo(workdir: Path, name: str = "run") -> dict[str, np.ndarray]:
-    """The production run's thermo columns over all parts (each step once)."""
+def run_sequence(seq: ChainSequence):
+    """One submission of a sequence: continues the first unfinished run and goes on to the next
+    ones while the submission's budget lasts."""
+    settings = RunSettings.model_validate(seq.runs[0].settings)
+    b = budget_s(settings)
+    deadline = None if b is None else time.monotonic() + b
+    out = None
+    for run in seq.runs:
+        out = run_part(run, deadline=deadline)
+        if isinstance(out, Unfinished):
+            return out
+    return out
+
+
+def chained_thermo(workdir: Path, name: str = "run", cumulative: Sequence[str] = ()) -> dict[str, np.ndarray]:
+    """The production run's thermo columns over all parts (each step once). ``cumulative``
+    columns (a fix's running total that restarts at 0 in each part, e.g. ``f_mp``) get the
+    previous parts' total at the restart step added."""
     wd = Path(workdir)
     chain = _load_chain(wd)
     if not chain:
         return read_thermo(wd / f"{name}.log", last_only=True)
-    pieces = []
+    pieces: list[dict[str, np.ndarray]] = []
     for i, e in enumerate(chain):
         th = read_thermo(wd / f"{name}.p{e['part']}.log", last_only=True)
         s = th["Step"]
-        have = pieces and len(pieces[-1]["Step"]) and pieces[-1]["Step"][-1] >= e["start"]
+        have = bool(pieces) and len(pieces[-1]["Step"]) > 0 and pieces[-1]["Step"][-1] >= e["start"]
         sel = s > e["start"] if (i > 0 and have) else s >= e["start"]
         if i + 1 < len(chain):
             sel &= s <= chain[i + 1]["start"]
-        pieces.append({k: v[sel] for k, v in th.items()})
+        piece = {k: v[sel] for k, v in th.items()}
+        if i > 0 and cumulative:
+            prev = pieces[-1]
+            at = np.flatnonzero(prev["Step"] == e["start"])
+            if not len(at):
+                raise ConfigError(f"{wd}: part {e['part']} starts at step {e['start']}, which the previous part did not "
+                                  f"print; cannot continue the running totals {list(cumulative)}")
+            for k in cumulative:
+                piece[k] = piece[k] + prev[k][at[-1]]
+        pieces.append(piece)
     keys = [k for k in pieces[0] if all(k in p for p in pieces)]
     return {k: np.concatenate([p[k] for p in pieces]) for k in keys}
+
+
+def chain_windows(workdir: Path) -> list[tuple[int, int, Optional[int]]]:
+    """(part, start step, next part's start or None) of every part, in order."""
+    chain = _load_chain(Path(workdir))
+    return [(e["part"], e["start"], chain[i + 1]["start"] if i + 1 < len(chain) else None)
+            for i, e in enumerate(chain)]
 
 
 def parts_of(workdir: Path) -> int:

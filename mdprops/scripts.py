@@ -138,6 +138,27 @@ def deform_chain_scripts(ff, *, data: str, timestep_fs: float, temperature: floa
     return "\n".join(cmds) + "\n", "\n".join(res) + "\n"
 
 
+def chained_npt_scripts(ff, *, start_data: Optional[str] = None, start_restart: Optional[str] = None,
+                        timestep_fs: float, t0: float, t1: float, p_atm: float, tdamp_fs: float, pdamp_fs: float,
+                        couple: str, fix_id: str, begin: int, steps: int, thermo_every: int, restart_every: int,
+                        name: str = "run", seed: Optional[int] = None, final: Sequence[str] = ()) -> tuple[str, str]:
+    """(fresh, resume) inputs of one chained NPT run (expansion): temperature t0 -> t1 over
+    ``steps`` (a ramp, or a hold when t0 == t1), global steps ``begin`` ... ``begin + steps``;
+    ``final`` runs once the run is done (write_data / write_restart for the next run)."""
+    from .chain import RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
+
+    end = begin + steps
+    body = thermo_commands(thermo_every) + [ensemble_fix("npt", t0, t1, tdamp_fs, p_atm, p_atm, pdamp_fs, couple, fix_id)]
+    body += checkpoint_commands(name, restart_every)
+    fresh = start_commands(ff, data=start_data, restart=start_restart) + [f"timestep {timestep_fs:g}"]
+    if seed is not None:
+        fresh.append(velocity_command(t0, seed))
+    fresh += body + [TIMER_MARK, f"run {int(steps)}"] + finish_commands(name, end, final)
+    res = start_commands(ff, restart=RESTART_MARK) + [f"timestep {timestep_fs:g}"] + body
+    res += [TIMER_MARK, f"run {int(end)} upto start {int(begin)} stop {int(end)}"] + finish_commands(name, end, final)
+    return "\n".join(fresh) + "\n", "\n".join(res) + "\n"
+
+
 def conductivity_script(ff, *, data: str, timestep_fs: float, temperature: float, seed: int,
                         equil_steps: int, tdamp_fs: float, exchange_every: int, nbins: int, swaps: int,
                         production_steps: int, sample_every: int, block_steps: int, thermo_every: int,

@@ -10,22 +10,19 @@ of the reference run and is the first entry of the series.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, Optional
 
 import numpy as np
 from pydantic import Field
 
-from mdsph.progress import progress_bar
-
 from .. import analysis, scripts
-from ..engine import read_thermo, run_input
+from ..chain import ChainedRun, ChainSequence, chained_thermo, check_checkpoint_grid, run_sequence
 from ..cluster import is_batch, task_settings
 from ..executor import map_tasks
-from ..settings import RunSettings, choose_threads, choose_workers
+from ..settings import choose_threads, choose_workers
 from ..units import ANGSTROM, ATM, FS
-from .common import EquilibratedState, StageBase, figure, mark_done, reset_work, save_figure, task_done, write_h5
+from .common import EquilibratedState, StageBase, figure, reset_work, save_figure, write_h5
 
 
 class ExpansionConfig(StageBase):
@@ -43,20 +40,8 @@ class ExpansionConfig(StageBase):
     seed: int = Field(2024, description="velocity seed of the reference run")
 
 
-@dataclass
-class _Task:
-    workdir: str
-    script: str
-    settings: dict
-    threads: int
-
-
-def _run(task: _Task) -> str:
-    wd = Path(task.workdir)
-    if not task_done(wd, task.script):
-        run_input(task.script, wd, "run", RunSettings.model_validate(task.settings), task.threads)
-        mark_done(wd, {})
-    return str(wd / "run.log")
+def _run(task: ChainSequence):
+    return run_sequence(task)
 
 
 def _tail(th: dict, fraction: float) -> dict[str, float]:
@@ -75,34 +60,47 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
     p_atm = cfg.pressure_Pa / ATM
     t0w = time.perf_counter()
     ref_dir = work / "reference"
-    ref_script = state.header() + scripts.expansion_script(
-        ff, start_data=str(state.data.resolve()), start_restart=None, timestep_fs=dt_fs,
-        t0=cfg.reference_temperature_K, t1=cfg.reference_temperature_K, p_atm=p_atm, tdamp_fs=cfg.tdamp_s / FS,
-        pdamp_fs=cfg.pdamp_s / FS, ramp_steps=0, hold_steps=cfg.reference_steps, thermo_every=cfg.thermo_every,
-        seed=cfg.seed, out_data="reference.data", couple=cfg.couple)
-    threads1 = choose_threads(cfg.run, 1)
-    with progress_bar(f"expansion {cfg.name}: T0 run", total=cfg.reference_steps, quiet=quiet) as bar:
-        if not task_done(ref_dir, ref_script):
-            run_input(ref_script, ref_dir, "run", cfg.run, threads1, on_step=lambda s: bar.update(completed=s))
-            mark_done(ref_dir, {})
-        bar.update(completed=cfg.reference_steps)
+    batch = is_batch(cfg.run)
+    rs = task_settings(cfg.run).model_dump()
+    check_checkpoint_grid(cfg.run.restart_every, cfg.thermo_every, config_path)
+    common = dict(timestep_fs=dt_fs, p_atm=p_atm, tdamp_fs=cfg.tdamp_s / FS, pdamp_fs=cfg.pdamp_s / FS,
+                  couple=cfg.couple, thermo_every=cfg.thermo_every, restart_every=cfg.run.restart_every)
+    threads1 = 1 if batch else choose_threads(cfg.run, 1)
+    fresh, resume = scripts.chained_npt_scripts(
+        ff, start_data=str(state.data.resolve()), t0=cfg.reference_temperature_K, t1=cfg.reference_temperature_K,
+        fix_id="hold", begin=0, steps=cfg.reference_steps, seed=cfg.seed,
+        final=["write_data reference.data nocoeff"], **common)
+    ref = ChainedRun(str(ref_dir), "run", state.header() + fresh, state.header() + resume, 0, cfg.reference_steps,
+                     cfg.thermo_every, rs, threads1, {"reference": cfg.reference_temperature_K})
+    map_tasks(_run, [ChainSequence([ref])], cfg.run, label=f"expansion {cfg.name}: T0 run", quiet=quiet,
+              work=(state.n_atoms, cfg.reference_steps))
     workers = choose_workers(cfg.run, len(cfg.temperatures_K))
-    threads = choose_threads(cfg.run, workers)
+    threads = 1 if batch else choose_threads(cfg.run, workers)
+    ref_data = str((ref_dir / "reference.data").resolve())
     tasks = []
     for T in cfg.temperatures_K:
         wd = work / f"T_{T:g}"
-        script = state.header() + scripts.expansion_script(
-            ff, start_data=str((ref_dir / "reference.data").resolve()), start_restart=None, timestep_fs=dt_fs,
-            t0=cfg.reference_temperature_K, t1=float(T), p_atm=p_atm, tdamp_fs=cfg.tdamp_s / FS,
-            pdamp_fs=cfg.pdamp_s / FS, ramp_steps=cfg.ramp_steps, hold_steps=cfg.hold_steps,
-            thermo_every=cfg.thermo_every, seed=None, out_data=None, couple=cfg.couple)
-        tasks.append(_Task(str(wd), script, task_settings(cfg.run).model_dump(), 1 if is_batch(cfg.run) else threads))
-    logs = map_tasks(_run, tasks, cfg.run, label=f"expansion {cfg.name}", quiet=quiet,
-                     work=(state.n_atoms, cfg.ramp_steps + cfg.hold_steps))
+        runs = []
+        if cfg.ramp_steps > 0:
+            fr, rr = scripts.chained_npt_scripts(
+                ff, start_data=ref_data, t0=cfg.reference_temperature_K, t1=float(T), fix_id="ramp", begin=0,
+                steps=cfg.ramp_steps, final=["write_restart final.restart"], **common)
+            runs.append(ChainedRun(str(wd / "ramp"), "run", state.header() + fr, state.header() + rr, 0,
+                                   cfg.ramp_steps, cfg.thermo_every, rs, threads, {"T": T, "phase": "ramp"}))
+        start = dict(start_restart=str((wd / "ramp" / "final.restart").resolve())) if cfg.ramp_steps > 0 \
+            else dict(start_data=ref_data)
+        fh, rh = scripts.chained_npt_scripts(
+            ff, **start, t0=float(T), t1=float(T), fix_id="hold", begin=cfg.ramp_steps, steps=cfg.hold_steps,
+            **common)
+        runs.append(ChainedRun(str(wd / "hold"), "run", state.header() + fh, state.header() + rh, cfg.ramp_steps,
+                               cfg.ramp_steps + cfg.hold_steps, cfg.thermo_every, rs, threads, {"T": T, "phase": "hold"}))
+        tasks.append(ChainSequence(runs))
+    map_tasks(_run, tasks, cfg.run, label=f"expansion {cfg.name}", quiet=quiet,
+              work=(state.n_atoms, cfg.ramp_steps + cfg.hold_steps))
     wall = time.perf_counter() - t0w
-    rows = [(cfg.reference_temperature_K, _tail(read_thermo(ref_dir / "run.log", last_only=True), cfg.average_fraction))]
-    for T, log in zip(cfg.temperatures_K, logs):
-        rows.append((float(T), _tail(read_thermo(Path(log), last_only=True), cfg.average_fraction)))
+    rows = [(cfg.reference_temperature_K, _tail(chained_thermo(ref_dir), cfg.average_fraction))]
+    for T in cfg.temperatures_K:
+        rows.append((float(T), _tail(chained_thermo(work / f"T_{T:g}" / "hold"), cfg.average_fraction)))
     target = np.array([r[0] for r in rows])
     temp = np.array([r[1]["Temp"] for r in rows])
     length = np.array([r[1]["Volume"] ** (1 / 3) for r in rows]) * ANGSTROM

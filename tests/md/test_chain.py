@@ -167,3 +167,25 @@ def test_equilibrate_segments_chain_under_a_wall_time_budget(tmp_path):
         for key in ("temperature", "pressure", "density", "lx"):
             x, y = a[f"/trace/{key}"][:], b[f"/trace/{key}"][:]
             assert np.max(np.abs(x - y)) <= 1e-7 * np.max(np.abs(x)), key
+
+
+def test_expansion_reference_ramp_and_hold_chain(crystal):
+    """expansion: the T0 reference run and each target's ramp and hold are chained runs (NPT;
+    the Nose-Hoover/barostat state travels in the restart); on the cold crystal a 1 s budget per
+    submission gives the uninterrupted series."""
+    root, _ = crystal
+    sets = [f"input={root / 'eq'}", "reference_temperature_K=0.5", "temperatures_K=[1.0, 2.0]",
+            "pressure_Pa=0.0", "reference_steps=3000", "ramp_steps=1000", "hold_steps=2000",
+            "average_fraction=0.5", "timestep_s=1.0e-14", "thermo_every=100", "tdamp_s=1.0e-12",
+            "pdamp_s=1.0e-11", "run.restart_every=500", "run.executor.kind=serial"]
+    run_stage("expansion", LJ / "gas_expansion.yaml", root / "x_ref", *sets)
+    run_stage("expansion", LJ / "gas_expansion.yaml", root / "x_chained", *sets, "run.chain.wall_s=1")
+    work = root / "x_chained" / "work"
+    assert len(json.loads((work / "reference" / "chain.json").read_text())) >= 2
+    hold = json.loads((work / "T_1" / "hold" / "chain.json").read_text())
+    assert hold[0]["start"] == 1000            # the hold continues the ramp's steps
+    with h5py.File(root / "x_ref" / "data.h5") as a, h5py.File(root / "x_chained" / "data.h5") as b:
+        for k in ("temperature", "length", "length_x"):
+            x, y = a[f"/series/{k}"][:], b[f"/series/{k}"][:]
+            assert len(x) == 3
+            assert np.max(np.abs(x - y)) <= 1e-7 * np.max(np.abs(x)), k

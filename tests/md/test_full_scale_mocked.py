@@ -100,9 +100,8 @@ def mocked(tmp_path_factory):
     import mdprops.stages.conductivity as c
     import mdprops.stages.deform as d
     import mdprops.stages.equilibrate as e
-    import mdprops.stages.expansion as x
 
-    for mod in (c, ch, e, x):
+    for mod in (c, ch, e):
         mp.setattr(mod, "run_input", fake)
 
     def fake_structure(st, ff, path, quiet=True):
@@ -178,8 +177,12 @@ def test_conductivity_full_scale_commands(mocked):
 def test_expansion_full_scale_commands(mocked):
     ref, *targets = mocked["expansion_scripts"]
     assert "fix hold all npt temp 300 300 10 iso 1 1 100\n" in ref and "run 100000\n" in ref
-    assert len(targets) == 10
-    for T, s in zip(range(310, 401, 10), targets):
-        assert f"fix ramp all npt temp 300 {T} 10 iso 1 1 100\n" in s and "run 20000\n" in s
-        assert f"fix hold all npt temp {T} {T} 10 iso 1 1 100\n" in s and "run 80000\n" in s
+    assert "write_data reference.data nocoeff" in ref
+    # each target: a chained ramp run, then a chained hold run from the ramp's final restart
+    assert len(targets) == 20
+    for T, ramp, hold in zip(range(310, 401, 10), targets[0::2], targets[1::2]):
+        assert f"fix ramp all npt temp 300 {T} 10 iso 1 1 100\n" in ramp and "run 20000\n" in ramp
+        assert "write_restart final.restart" in ramp
+        assert f"fix hold all npt temp {T} {T} 10 iso 1 1 100\n" in hold and "run 80000\n" in hold
+        assert f"T_{T}/ramp/final.restart" in hold
     assert mocked["expansion"]["results"]["n_points"] == 11
