@@ -74,11 +74,12 @@ def finish_commands(name: str, end: int, final: Sequence[str] = ()) -> list[str]
             *final, "label unfinished", f'print "step $(step)" file {name}.step screen no']
 
 
-def check_checkpoint_grid(restart_every: int, thermo_every: int, config_path) -> None:
-    if restart_every > 0 and restart_every % thermo_every:
-        raise ConfigError(f"{config_path}: key 'run.restart_every': {restart_every} is not a multiple of "
-                          f"thermo_every ({thermo_every}); a resumed run continues on the thermo grid only "
-                          f"from a checkpoint on it")
+def checkpoint_interval(restart_every: int, thermo_every: int) -> int:
+    """``run.restart_every`` rounded up to a multiple of ``thermo_every``: a resumed run continues
+    on the thermo grid only from a checkpoint on it (0 stays 0: no periodic checkpoints)."""
+    if restart_every <= 0:
+        return 0
+    return -(-int(restart_every) // int(thermo_every)) * int(thermo_every)
 
 
 def _checkpoints(wd: Path, name: str, begin: int, end: int) -> list[tuple[int, Path]]:

@@ -45,7 +45,7 @@ class _Resubmit:
         if self.stalled[i] >= self.max_stalled:
             raise MdsphError(f"{r.workdir}: resubmitted {self.stalled[i]} times without progress (step {r.step} of "
                              f"{r.end}); the wall-time budget (run.chain.wall_s / the job's wall time minus "
-                             f"run.chain.margin_s) is too short for one thermo interval")
+                             f"run.chain.margin_s) is too short to reach the next checkpoint (a thermo interval; conductivity: an averaging block)")
         return True
 
 

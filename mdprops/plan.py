@@ -129,39 +129,51 @@ def plan_stage(stage: str, cfg, atoms: Optional[int] = None) -> StagePlan:
                      "wall-time budget writes a restart and is resubmitted")
         return StagePlan(stage, run, tasks, notes)
     if stage == "conductivity":
-        from . import scripts
-        from .units import ANGSTROM, FS, KB_REAL
+        from .stages.conductivity import build_runs
+        from .units import ANGSTROM
 
         lz = _box_A(state, n)
         nbins = cfg.n_slabs or max(4, int(round(lz * ANGSTROM / cfg.slab_width_m / 2)) * 2)
-        script = state.header() + scripts.conductivity_script(
-            state.force_field, data=str(state.data), timestep_fs=cfg.timestep_s / FS, temperature=cfg.temperature_K,
-            seed=cfg.seed, equil_steps=cfg.equilibration_steps, tdamp_fs=cfg.tdamp_s / FS,
-            exchange_every=cfg.exchange_every, nbins=nbins, swaps=cfg.swaps, production_steps=cfg.production_steps,
-            sample_every=cfg.sample_every, block_steps=cfg.block_steps, thermo_every=cfg.thermo_every,
-            profile_file="profile.txt", kb=KB_REAL)
-        notes.append("conductivity is one run without mid-run checkpoints (not chained yet): it must fit one job")
-        return StagePlan(stage, run, [PlannedTask("rNEMD", n, cfg.equilibration_steps + cfg.production_steps,
-                                                  [("run", script)])], notes)
+        runs = build_runs(cfg, state, work, nbins, 1)
+        tasks = [PlannedTask(f"{r.info['phase']}", n, r.end - r.begin,
+                             [(f"{r.info['phase']} (first submission)", r.script),
+                              (f"{r.info['phase']} (resubmission)", r.resume)]) for r in runs]
+        notes.append(f"{nbins} slabs from lz = {lz:.1f} A" + ("" if Path(state.data).exists() else
+                     " (the paper's 133.4 A scaled to the atom count: the input does not exist yet)"))
+        notes.append("equilibration, then production in one task (sequence); production checkpoints and resumes on "
+                     "block boundaries (block_steps)")
+        return StagePlan(stage, run, tasks, notes, concurrent=False)
     if stage == "expansion":
         from . import scripts
+        from .chain import checkpoint_interval
         from .units import ATM, FS
 
-        dt, p_atm = cfg.timestep_s / FS, cfg.pressure_Pa / ATM
-        common = dict(timestep_fs=dt, p_atm=p_atm, tdamp_fs=cfg.tdamp_s / FS, pdamp_fs=cfg.pdamp_s / FS,
-                      thermo_every=cfg.thermo_every, couple=cfg.couple, start_restart=None)
-        ref = state.header() + scripts.expansion_script(
-            state.force_field, start_data=str(state.data), t0=cfg.reference_temperature_K,
-            t1=cfg.reference_temperature_K, ramp_steps=0, hold_steps=cfg.reference_steps, seed=cfg.seed,
-            out_data="reference.data", **common)
-        tasks = [PlannedTask("reference T0", n, cfg.reference_steps, [("reference", ref)])]
+        common = dict(timestep_fs=cfg.timestep_s / FS, p_atm=cfg.pressure_Pa / ATM, tdamp_fs=cfg.tdamp_s / FS,
+                      pdamp_fs=cfg.pdamp_s / FS, couple=cfg.couple, thermo_every=cfg.thermo_every,
+                      restart_every=checkpoint_interval(cfg.run.restart_every, cfg.thermo_every))
+        t0 = cfg.reference_temperature_K
+        f, r = scripts.chained_npt_scripts(state.force_field, start_data=str(state.data), t0=t0, t1=t0, fix_id="hold",
+                                           begin=0, steps=cfg.reference_steps, seed=cfg.seed,
+                                           final=["write_data reference.data nocoeff"], **common)
+        tasks = [PlannedTask("reference T0", n, cfg.reference_steps,
+                             [("reference (first submission)", state.header() + f),
+                              ("reference (resubmission)", state.header() + r)])]
         for T in cfg.temperatures_K:
-            s = state.header() + scripts.expansion_script(
-                state.force_field, start_data="<out>/work/reference/reference.data", t0=cfg.reference_temperature_K,
-                t1=float(T), ramp_steps=cfg.ramp_steps, hold_steps=cfg.hold_steps, seed=None, out_data=None, **common)
-            tasks.append(PlannedTask(f"T {T:g} K", n, cfg.ramp_steps + cfg.hold_steps, [(f"T_{T:g}", s)]))
-        notes.append("expansion: the reference run first, then the target temperatures as independent tasks; "
-                     "no mid-run checkpoints yet (each run must fit one job)")
+            inputs = []
+            if cfg.ramp_steps > 0:
+                f, r = scripts.chained_npt_scripts(
+                    state.force_field, start_data="<out>/work/reference/reference.data", t0=t0, t1=float(T),
+                    fix_id="ramp", begin=0, steps=cfg.ramp_steps, final=["write_restart final.restart"], **common)
+                inputs += [(f"T_{T:g}/ramp (first submission)", state.header() + f)]
+            start = dict(start_restart=f"<out>/work/T_{T:g}/ramp/final.restart") if cfg.ramp_steps > 0 else \
+                dict(start_data="<out>/work/reference/reference.data")
+            f, r = scripts.chained_npt_scripts(state.force_field, **start, t0=float(T), t1=float(T), fix_id="hold",
+                                               begin=cfg.ramp_steps, steps=cfg.hold_steps, **common)
+            inputs += [(f"T_{T:g}/hold (first submission)", state.header() + f),
+                       (f"T_{T:g}/hold (resubmission)", state.header() + r)]
+            tasks.append(PlannedTask(f"T {T:g} K", n, cfg.ramp_steps + cfg.hold_steps, inputs))
+        notes.append("expansion: the reference run first, then the target temperatures as independent tasks "
+                     "(each a chained ramp, then a chained hold)")
         return StagePlan(stage, run, tasks, notes)
     raise ConfigError(f"stage '{stage}': plan knows equilibrate, tensile, bulk, conductivity, expansion")
 

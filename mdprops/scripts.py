@@ -182,6 +182,48 @@ def conductivity_script(ff, *, data: str, timestep_fs: float, temperature: float
     return "\n".join(cmds) + "\n"
 
 
+def conductivity_chain_scripts(ff, *, data: str, timestep_fs: float, temperature: float, seed: int,
+                               equil_steps: int, tdamp_fs: float, exchange_every: int, nbins: int, swaps: int,
+                               production_steps: int, sample_every: int, block_steps: int, thermo_every: int,
+                               restart_every: int, kb: float, equil_final: str = "final.restart",
+                               equil_restart: Optional[str] = None) -> dict[str, tuple[str, str]]:
+    """Chained inputs of the conductivity stage: ``equil`` (NVT, steps 0 ... E, ends with a
+    restart) and ``production`` (NVE + Muller-Plathe, steps 0 ... P after ``reset_timestep 0``),
+    each as (fresh, resume). Production checkpoints fall on block boundaries (``block_steps``),
+    the profile of each submission goes to ``profile.{PART}.txt`` and ``f_mp`` restarts at 0 in
+    each submission (``chain.chained_thermo(cumulative=["f_mp"])`` adds the running totals)."""
+    from .chain import PART_MARK, RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
+
+    out = {}
+    if equil_steps > 0:
+        body = thermo_commands(thermo_every) + [f"fix eq all nvt temp {temperature:g} {temperature:g} {tdamp_fs:g}"]
+        body += checkpoint_commands("run", restart_every)
+        fin = finish_commands("run", equil_steps, [f"write_restart {equil_final}"])
+        fresh = start_commands(ff, data=data) + [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
+        fresh += body + [TIMER_MARK, f"run {int(equil_steps)}"] + fin
+        res = start_commands(ff, restart=RESTART_MARK) + [f"timestep {timestep_fs:g}"] + body
+        res += [TIMER_MARK, f"run {int(equil_steps)} upto start 0 stop {int(equil_steps)}"] + fin
+        out["equil"] = ("\n".join(fresh) + "\n", "\n".join(res) + "\n")
+    prod = ["fix ens all nve",
+            f"fix mp all thermal/conductivity {int(exchange_every)} z {int(nbins)} swap {int(swaps)}",
+            "compute ke all ke/atom", f"variable tatom atom c_ke/(1.5*{kb:.10g})",
+            f"compute layers all chunk/atom bin/1d z lower {1.0 / nbins:.12g} units reduced",
+            f"fix prof all ave/chunk {int(sample_every)} {int(block_steps // sample_every)} {int(block_steps)} "
+            f"layers v_tatom file profile.{PART_MARK}.txt"]
+    prod += thermo_commands(thermo_every, extra="f_mp")
+    prod += checkpoint_commands("run", block_steps if restart_every > 0 else 0)
+    fin = finish_commands("run", production_steps)
+    if equil_steps > 0:
+        fresh = start_commands(ff, restart=equil_restart) + [f"timestep {timestep_fs:g}"]
+    else:
+        fresh = start_commands(ff, data=data) + [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
+    fresh += ["reset_timestep 0"] + prod + [TIMER_MARK, f"run {int(production_steps)}"] + fin
+    res = start_commands(ff, restart=RESTART_MARK) + [f"timestep {timestep_fs:g}"] + prod
+    res += [TIMER_MARK, f"run {int(production_steps)} upto start 0 stop {int(production_steps)}"] + fin
+    out["production"] = ("\n".join(fresh) + "\n", "\n".join(res) + "\n")
+    return out
+
+
 def expansion_script(ff, *, start_data: Optional[str], start_restart: Optional[str], timestep_fs: float,
                      t0: float, t1: float, p_atm: float, tdamp_fs: float, pdamp_fs: float, ramp_steps: int,
                      hold_steps: int, thermo_every: int, seed: Optional[int], out_data: Optional[str],

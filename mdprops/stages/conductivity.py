@@ -18,11 +18,13 @@ from pydantic import Field, model_validator
 from mdsph.errors import ConfigError
 
 from .. import analysis, scripts
-from ..engine import read_chunks, read_thermo, run_input
+from ..chain import ChainSequence, ChainedRun, chain_windows, chained_thermo, checkpoint_interval, run_sequence
+from ..cluster import is_batch, task_settings
+from ..engine import read_chunks
+from ..executor import map_tasks
 from ..settings import choose_threads
 from ..units import ANGSTROM, FS, KB_REAL, KCAL_PER_MOL
-from .common import (EquilibratedState, StageBase, data_box, figure, mark_done, reset_work, save_figure,
-                     task_done, write_h5)
+from .common import EquilibratedState, StageBase, data_box, figure, reset_work, save_figure, write_h5
 
 
 class ConductivityConfig(StageBase):
@@ -55,6 +57,49 @@ class ConductivityConfig(StageBase):
         return self
 
 
+def build_runs(cfg: ConductivityConfig, state, work: Path, nbins: int, threads: int) -> list[ChainedRun]:
+    """The chained runs (equilibration, production) of the stage; nothing is run."""
+    rs = task_settings(cfg.run).model_dump()
+    equil_dir = work / "equil"
+    sc = scripts.conductivity_chain_scripts(
+        state.force_field, data=str(Path(state.data).resolve()), timestep_fs=cfg.timestep_s / FS,
+        temperature=cfg.temperature_K, seed=cfg.seed, equil_steps=cfg.equilibration_steps, tdamp_fs=cfg.tdamp_s / FS,
+        exchange_every=cfg.exchange_every, nbins=nbins, swaps=cfg.swaps, production_steps=cfg.production_steps,
+        sample_every=cfg.sample_every, block_steps=cfg.block_steps, thermo_every=cfg.thermo_every,
+        restart_every=checkpoint_interval(cfg.run.restart_every, cfg.thermo_every), kb=KB_REAL,
+        equil_restart=str((equil_dir / "final.restart").resolve()))
+    runs = []
+    if "equil" in sc:
+        f, r = sc["equil"]
+        runs.append(ChainedRun(str(equil_dir), "run", state.header() + f, state.header() + r, 0,
+                               cfg.equilibration_steps, cfg.thermo_every, rs, threads, {"phase": "equil"}))
+    f, r = sc["production"]
+    runs.append(ChainedRun(str(work / "production"), "run", state.header() + f, state.header() + r, 0,
+                           cfg.production_steps, cfg.thermo_every, rs, threads, {"phase": "production", "nbins": nbins},
+                           grid=cfg.block_steps))
+    return runs
+
+
+def chained_profile(prod_dir: Path):
+    """(block end steps, block profiles (blocks x nbins), reduced bin centres) over all parts:
+    each part's blocks after its start step up to the next part's start."""
+    steps, profs, zc = [], [], None
+    for part, start, nxt in chain_windows(prod_dir):
+        path = prod_dir / f"profile.{part}.txt"
+        if not path.exists() or not any(ln.strip() and not ln.startswith("#") for ln in path.read_text().splitlines()):
+            continue
+        ch = read_chunks(path)
+        ts = np.asarray(ch.timesteps)
+        pr = np.array([c["v_tatom"] for c in ch.chunks]).T          # (blocks, nbins)
+        zc = np.array([c["coord"][0][0] for c in ch.chunks])
+        sel = (ts > start) & ((ts <= nxt) if nxt is not None else True)
+        steps.append(ts[sel])
+        profs.append(pr[sel])
+    if zc is None:
+        raise ConfigError(f"{prod_dir}: no complete averaging block in the profile output")
+    return np.concatenate(steps), np.concatenate(profs), zc
+
+
 def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = False, force: bool = False,
                      config_path: Optional[str] = None) -> dict:
     state = EquilibratedState(cfg.input)
@@ -66,35 +111,25 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
         nbins = max(4, int(round(lz * ANGSTROM / cfg.slab_width_m / 2)) * 2)
     if nbins < 4:
         raise ConfigError(f"{config_path}: key 'slab_width_m': box lz = {lz:.2f} A gives fewer than 4 slabs")
-    threads = choose_threads(cfg.run, 1)
-    dt_fs = cfg.timestep_s / FS
-    script = state.header() + scripts.conductivity_script(
-        state.force_field, data=str(state.data.resolve()), timestep_fs=dt_fs, temperature=cfg.temperature_K,
-        seed=cfg.seed, equil_steps=cfg.equilibration_steps, tdamp_fs=cfg.tdamp_s / FS,
-        exchange_every=cfg.exchange_every, nbins=nbins, swaps=cfg.swaps, production_steps=cfg.production_steps,
-        sample_every=cfg.sample_every, block_steps=cfg.block_steps, thermo_every=cfg.thermo_every,
-        profile_file="profile.txt", kb=KB_REAL)
-    from mdsph.progress import progress_bar
-
+    batch = is_batch(cfg.run)
+    threads = 1 if batch else choose_threads(cfg.run, 1)
+    runs = build_runs(cfg, state, work, nbins, threads)
     t0 = time.perf_counter()
     total = cfg.equilibration_steps + cfg.production_steps
-    if not task_done(work, script):
-        with progress_bar(f"conductivity {cfg.name}", total=total, quiet=quiet) as bar:
-            run_input(script, work, "run", cfg.run, threads, on_step=lambda s: bar.update(completed=s))
-        mark_done(work, {"nbins": nbins})
+    map_tasks(run_sequence, [ChainSequence(runs)], cfg.run, label=f"conductivity {cfg.name}", quiet=quiet,
+              work=(state.n_atoms, total))
     wall = time.perf_counter() - t0
-    th = read_thermo(work / "run.log", last_only=True)
+    prod_dir = work / "production"
+    th = chained_thermo(prod_dir, cumulative=["f_mp"])
     has = "f_mp" in th
     if not has:
-        raise ConfigError(f"{work / 'run.log'}: no f_mp column in the production thermo output")
+        raise ConfigError(f"{prod_dir}: no f_mp column in the production thermo output")
     sel = ~np.isnan(th["f_mp"])
     step, emp, lxs, lys = th["Step"][sel], th["f_mp"][sel], th["Lx"][sel], th["Ly"][sel]
     energy = emp * KCAL_PER_MOL          # J, cumulative (sign: LAMMPS convention)
     area = float(np.mean(lxs * lys)) * ANGSTROM ** 2
-    ch = read_chunks(work / "profile.txt")
-    tsteps = np.asarray(ch.timesteps)
-    prof = np.array([c["v_tatom"] for c in ch.chunks]).T          # (blocks, nbins)
-    zc = np.array([c["coord"][0][0] for c in ch.chunks]) * lz * ANGSTROM
+    tsteps, prof, zc = chained_profile(prod_dir)
+    zc = zc * lz * ANGSTROM
     nblk = len(tsteps)
     first = int(np.floor(cfg.discard_fraction * nblk))
     kap, grads, fluxes, dts = [], [], [], []

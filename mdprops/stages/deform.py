@@ -21,7 +21,7 @@ from pydantic import Field
 from mdsph.errors import ConfigError
 
 from .. import analysis, scripts
-from ..chain import ChainedRun, chained_thermo, check_checkpoint_grid, parts_of, run_part
+from ..chain import ChainedRun, chained_thermo, checkpoint_interval, parts_of, run_part
 from ..cluster import is_batch, task_settings
 from ..executor import map_tasks
 from ..settings import choose_threads, choose_workers
@@ -59,7 +59,6 @@ def _run_task(task: ChainedRun):
 def build_seed_runs(cfg: DeformBase, state: EquilibratedState, work: Path, axes: str, steps: int,
                     threads: int, config_path=None) -> list[ChainedRun]:
     """One chained run per seed (the inputs; nothing is run)."""
-    check_checkpoint_grid(cfg.run.restart_every, cfg.thermo_every, config_path)
     run_settings = task_settings(cfg.run)
     dt_fs = cfg.timestep_s / FS
     erate_fs = cfg.strain_rate_per_s * FS
@@ -69,7 +68,8 @@ def build_seed_runs(cfg: DeformBase, state: EquilibratedState, work: Path, axes:
         fresh, resume = scripts.deform_chain_scripts(
             state.force_field, data=str(state.data.resolve()), timestep_fs=dt_fs, temperature=cfg.temperature_K,
             seed=seed, axes=axes, erate_per_fs=erate_fs, steps=steps, thermo_every=cfg.thermo_every,
-            restart_every=cfg.run.restart_every, pre_steps=cfg.pre_equilibration_steps)
+            restart_every=checkpoint_interval(cfg.run.restart_every, cfg.thermo_every),
+            pre_steps=cfg.pre_equilibration_steps)
         runs.append(ChainedRun(workdir=str(wd), name="run", script=state.header() + fresh,
                                resume=state.header() + resume, begin=0, end=steps, thermo_every=cfg.thermo_every,
                                settings=run_settings.model_dump(), threads=threads, info={"seed": seed}))

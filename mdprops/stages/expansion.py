@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import Field
 
 from .. import analysis, scripts
-from ..chain import ChainedRun, ChainSequence, chained_thermo, check_checkpoint_grid, run_sequence
+from ..chain import ChainSequence, ChainedRun, chained_thermo, checkpoint_interval, run_sequence
 from ..cluster import is_batch, task_settings
 from ..executor import map_tasks
 from ..settings import choose_threads, choose_workers
@@ -62,9 +62,9 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
     ref_dir = work / "reference"
     batch = is_batch(cfg.run)
     rs = task_settings(cfg.run).model_dump()
-    check_checkpoint_grid(cfg.run.restart_every, cfg.thermo_every, config_path)
     common = dict(timestep_fs=dt_fs, p_atm=p_atm, tdamp_fs=cfg.tdamp_s / FS, pdamp_fs=cfg.pdamp_s / FS,
-                  couple=cfg.couple, thermo_every=cfg.thermo_every, restart_every=cfg.run.restart_every)
+                  couple=cfg.couple, thermo_every=cfg.thermo_every,
+                  restart_every=checkpoint_interval(cfg.run.restart_every, cfg.thermo_every))
     threads1 = 1 if batch else choose_threads(cfg.run, 1)
     fresh, resume = scripts.chained_npt_scripts(
         ff, start_data=str(state.data.resolve()), t0=cfg.reference_temperature_K, t1=cfg.reference_temperature_K,

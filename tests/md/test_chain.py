@@ -189,3 +189,29 @@ def test_expansion_reference_ramp_and_hold_chain(crystal):
             x, y = a[f"/series/{k}"][:], b[f"/series/{k}"][:]
             assert len(x) == 3
             assert np.max(np.abs(x - y)) <= 1e-7 * np.max(np.abs(x)), k
+
+
+def test_conductivity_equilibration_and_production_chain(crystal):
+    """conductivity: the NVT equilibration and the Muller-Plathe production are chained runs; the
+    production resumes only from block boundaries (fix ave/chunk would drop a straddled block),
+    writes one profile file per submission and restarts f_mp at 0, so the stitched exchange
+    energy adds the running total. Result: the same block profiles (exactly) and the same kappa
+    per block to 1e-6 (f_mp is printed with 8 significant digits, so the sum of two printed
+    totals differs from one at ~1e-8)."""
+    root, _ = crystal
+    sets = [f"input={root / 'eq'}", "temperature_K=0.5", "equilibration_steps=2000", "exchange_every=20",
+            "n_slabs=10", "production_steps=5000", "sample_every=20", "block_steps=500", "thermo_every=100",
+            "discard_fraction=0.0", "run.restart_every=500"]
+    a = run_stage("conductivity", LJ / "liquid_conductivity.yaml", root / "k_ref", *sets)
+    b = run_stage("conductivity", LJ / "liquid_conductivity.yaml", root / "k_chained", *sets, "run.chain.wall_s=1")
+    prod = json.loads((root / "k_chained" / "work" / "production" / "chain.json").read_text())
+    assert len(prod) >= 2 and all(p["start"] % 500 == 0 for p in prod)
+    assert len(json.loads((root / "k_chained" / "work" / "equil" / "chain.json").read_text())) >= 2
+    with h5py.File(root / "k_ref" / "data.h5") as x, h5py.File(root / "k_chained" / "data.h5") as y:
+        assert np.array_equal(x["/profile/block_step"][:], y["/profile/block_step"][:])
+        assert len(x["/profile/block_step"][:]) == 10
+        assert np.array_equal(x["/profile/block_temperature"][:], y["/profile/block_temperature"][:])
+        e1, e2 = x["/exchange/cumulative_energy"][:], y["/exchange/cumulative_energy"][:]
+        assert len(e1) == len(e2) == 51 and np.max(np.abs(e1 - e2)) <= 1e-7 * np.max(np.abs(e1))
+    ka, kb = np.array(a["results"]["kappa_blocks"]), np.array(b["results"]["kappa_blocks"])
+    assert np.max(np.abs(ka - kb)) <= 1e-6 * np.max(np.abs(ka))

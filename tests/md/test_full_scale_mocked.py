@@ -97,11 +97,10 @@ def mocked(tmp_path_factory):
     mp = pytest.MonkeyPatch()
     fake = FakeLammps()
     import mdprops.chain as ch
-    import mdprops.stages.conductivity as c
     import mdprops.stages.deform as d
     import mdprops.stages.equilibrate as e
 
-    for mod in (c, ch, e):
+    for mod in (ch, e):
         mp.setattr(mod, "run_input", fake)
 
     def fake_structure(st, ff, path, quiet=True):
@@ -165,11 +164,14 @@ def test_bulk_full_scale_commands(mocked):
 
 
 def test_conductivity_full_scale_commands(mocked):
-    (s,) = mocked["conductivity_scripts"]
+    equil, s = mocked["conductivity_scripts"]
+    assert "fix eq all nvt temp 300 300 10\n" in equil and "run 100000\n" in equil
+    assert "write_restart final.restart" in equil
     # 133.4 A / 4 A slabs -> 34 bins (even)
     assert "fix mp all thermal/conductivity 100 z 34 swap 1\n" in s
-    assert "fix eq all nvt temp 300 300 10\n" in s and "run 100000\n" in s and "run 1000000\n" in s
+    assert "equil/final.restart" in s and "reset_timestep 0" in s and "run 1000000\n" in s
     assert "compute layers all chunk/atom bin/1d z lower" in s and "thermo_style custom" in s and "f_mp" in s
+    assert "restart 100000 ckpt/run.*.restart" in s          # production checkpoints on block boundaries
     r = mocked["conductivity"]["results"]
     assert r["n_slabs"] == 34 and r["area_m2"] == pytest.approx((L_BOX * 1e-10) ** 2)
 
