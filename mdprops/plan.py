@@ -233,5 +233,11 @@ def render(plan: StagePlan, show_inputs: bool = True) -> str:
         wall = max(total_s) if plan.concurrent else sum(total_s)
     out += ["", f"total: {plan.atom_steps:.3g} atom-steps, {sum(r['core_hours'] for r in rows):.4g} core-hours; "
             f"wall time {_hms(wall)} with " + ("all tasks at once" if plan.concurrent else "the tasks in sequence")]
+    if plan.run.restart_every > 0 and rows:
+        r0 = max(rows, key=lambda r: r["atom_steps"])
+        every_s = plan.run.restart_every * r0["atoms"] / (r0["katom_steps_per_s"] * 1e3)
+        plan.notes.append(f"checkpoints every run.restart_every = {plan.run.restart_every} steps (rounded up to the "
+                          f"thermo grid) = {_hms(every_s)} of projected wall time for '{r0['task']}'; at a job's end "
+                          f"the run stops run.chain.margin_s = {plan.run.chain.margin_s} s early and writes a restart")
     out += [""] + [f"note: {n}" for n in plan.notes]
     return "\n".join(out) + "\n"

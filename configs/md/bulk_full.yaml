@@ -8,4 +8,4 @@ strain_rate_per_s: 5.0e9
 max_volumetric_strain: 0.025
 timestep_s: 1.0e-16
 thermo_every: 100
-run: {threads: auto}
+run: {threads: auto, restart_every: 10000}   # checkpoints ~14 min apart at 2,470 katom-step/s (docs/cluster.md)

@@ -14,4 +14,4 @@ timestep_s: 1.0e-16
 thermo_every: 1000
 tdamp_s: 1.0e-14
 pdamp_s: 1.0e-13
-run: {threads: auto}
+run: {threads: auto, restart_every: 10000}   # checkpoints ~14 min apart at 2,470 katom-step/s (docs/cluster.md)

@@ -10,4 +10,5 @@ timestep_s: 1.0e-16
 thermo_every: 100
 run:
   threads: auto
+  restart_every: 10000     # checkpoints ~14 min apart at 2,470 katom-step/s (docs/cluster.md)
   executor: {kind: process, workers: auto}   # cluster: {kind: dask, dask: {cluster: slurm, nodes: 4, cores: 128}} (docs/cluster.md)

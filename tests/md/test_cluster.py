@@ -110,7 +110,8 @@ def test_plan_command_prints_inputs_job_script_and_cost(tmp_path):
                 "--set", "run.executor.dask.nodes=4", "--set", "run.executor.dask.cores=128")
     assert "## LAMMPS input: seed_101 (first submission)" in out and "## LAMMPS input: seed_808 (resubmission)" in out
     assert "fix def all deform 1 x erate 5e-06 remap x" in out and "run 100000 upto start 0 stop 100000" in out
-    assert "read_restart {RESTART}" in out and "restart 2000 ckpt/run.*.restart" in out
+    assert "read_restart {RESTART}" in out and "restart 10000 ckpt/run.*.restart" in out
+    assert "checkpoints every run.restart_every = 10000 steps" in out and "00:13:41 of projected wall time" in out
     assert "#SBATCH --nodes=4" in out and "srun -n 512" in out
     assert "| seed 101 | 202,752 | 100,000 | 2.03e+10 | 512 | 2470 | 02:16:49 | 1167 | 1 | 03:40:00 | 21 GB |" in out
     assert "total: 1.62e+11 atom-steps" in out
