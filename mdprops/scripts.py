@@ -76,14 +76,20 @@ def segment_script(ff, *, restart: str, timestep_fs: float, ensemble_cmd: str, s
     cmds.append(ensemble_cmd)
     if restart_every > 0:
         cmds.append(f"restart {int(restart_every)} {ckpt_pattern}")
+    from .chain import TIMER_MARK
+
+    cmds.append(TIMER_MARK)           # a wall-time budget (timer timeout) goes here, or nothing
     if resume:
         cmds.append(f"run {int(step_end)} upto start {int(step_begin)} stop {int(step_end)}")
     else:
         cmds.append(f"run {int(steps_total)}")
+    # stopped at the budget: a checkpoint at this step, and not the segment's outputs
+    cmds.append(f'if "$(step) < {int(step_end)}" then "write_restart {ckpt_pattern}" "jump SELF unfinished"')
     cmds.append(f"write_restart {out_restart}")
     if out_data:
         cmds.append(f"write_data {out_data} nocoeff")
     cmds.append(info_command(info))
+    cmds.append("label unfinished")
     return "\n".join(cmds) + "\n"
 
 
@@ -103,6 +109,54 @@ def deform_script(ff, *, data: str, timestep_fs: float, temperature: float, seed
     spec = " ".join(f"{a} erate {erate_per_fs:.10g}" for a in axes)
     cmds += [f"fix def all deform 1 {spec} remap x", f"run {int(steps)}"]
     return "\n".join(cmds) + "\n"
+
+
+def deform_chain_scripts(ff, *, data: str, timestep_fs: float, temperature: float, seed: int, axes: str,
+                         erate_per_fs: float, steps: int, thermo_every: int, restart_every: int,
+                         name: str = "run", pre_steps: int = 0, pre_tdamp_fs: float = 100.0) -> tuple[str, str]:
+    """(fresh, resume) inputs of one chained tensile/bulk run (:mod:`mdprops.chain`): the
+    production run starts at step 0, writes ``ckpt/NAME.<step>.restart`` every ``restart_every``
+    steps, may stop at a wall-time budget (``timer timeout``, inserted at the marker line) and
+    then writes a restart; ``resume`` continues from ``{RESTART}`` with
+    ``run N upto start 0 stop N`` and the same ``fix deform`` (whose start box LAMMPS keeps
+    in the restart file), so the box follows the uninterrupted run exactly."""
+    from .chain import RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
+
+    spec = " ".join(f"{a} erate {erate_per_fs:.10g}" for a in axes)
+    prod = ["fix ens all nve", f"fix def all deform 1 {spec} remap x"] + checkpoint_commands(name, restart_every)
+    cmds = start_commands(ff, data=data)
+    cmds += [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
+    if pre_steps > 0:
+        cmds += thermo_commands(thermo_every)
+        cmds += [f"fix pre all nvt temp {temperature:g} {temperature:g} {pre_tdamp_fs:g}", f"run {int(pre_steps)}",
+                 "unfix pre"]
+    cmds += ["reset_timestep 0"] + thermo_commands(thermo_every) + prod
+    cmds += [TIMER_MARK, f"run {int(steps)}"] + finish_commands(name, steps)
+    res = start_commands(ff, restart=RESTART_MARK)
+    res += [f"timestep {timestep_fs:g}"] + thermo_commands(thermo_every) + prod
+    res += [TIMER_MARK, f"run {int(steps)} upto start 0 stop {int(steps)}"] + finish_commands(name, steps)
+    return "\n".join(cmds) + "\n", "\n".join(res) + "\n"
+
+
+def chained_npt_scripts(ff, *, start_data: Optional[str] = None, start_restart: Optional[str] = None,
+                        timestep_fs: float, t0: float, t1: float, p_atm: float, tdamp_fs: float, pdamp_fs: float,
+                        couple: str, fix_id: str, begin: int, steps: int, thermo_every: int, restart_every: int,
+                        name: str = "run", seed: Optional[int] = None, final: Sequence[str] = ()) -> tuple[str, str]:
+    """(fresh, resume) inputs of one chained NPT run (expansion): temperature t0 -> t1 over
+    ``steps`` (a ramp, or a hold when t0 == t1), global steps ``begin`` ... ``begin + steps``;
+    ``final`` runs once the run is done (write_data / write_restart for the next run)."""
+    from .chain import RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
+
+    end = begin + steps
+    body = thermo_commands(thermo_every) + [ensemble_fix("npt", t0, t1, tdamp_fs, p_atm, p_atm, pdamp_fs, couple, fix_id)]
+    body += checkpoint_commands(name, restart_every)
+    fresh = start_commands(ff, data=start_data, restart=start_restart) + [f"timestep {timestep_fs:g}"]
+    if seed is not None:
+        fresh.append(velocity_command(t0, seed))
+    fresh += body + [TIMER_MARK, f"run {int(steps)}"] + finish_commands(name, end, final)
+    res = start_commands(ff, restart=RESTART_MARK) + [f"timestep {timestep_fs:g}"] + body
+    res += [TIMER_MARK, f"run {int(end)} upto start {int(begin)} stop {int(end)}"] + finish_commands(name, end, final)
+    return "\n".join(fresh) + "\n", "\n".join(res) + "\n"
 
 
 def conductivity_script(ff, *, data: str, timestep_fs: float, temperature: float, seed: int,
@@ -126,6 +180,48 @@ def conductivity_script(ff, *, data: str, timestep_fs: float, temperature: float
     cmds += thermo_commands(thermo_every, extra="f_mp")
     cmds += [f"run {int(production_steps)}"]
     return "\n".join(cmds) + "\n"
+
+
+def conductivity_chain_scripts(ff, *, data: str, timestep_fs: float, temperature: float, seed: int,
+                               equil_steps: int, tdamp_fs: float, exchange_every: int, nbins: int, swaps: int,
+                               production_steps: int, sample_every: int, block_steps: int, thermo_every: int,
+                               restart_every: int, kb: float, equil_final: str = "final.restart",
+                               equil_restart: Optional[str] = None) -> dict[str, tuple[str, str]]:
+    """Chained inputs of the conductivity stage: ``equil`` (NVT, steps 0 ... E, ends with a
+    restart) and ``production`` (NVE + Muller-Plathe, steps 0 ... P after ``reset_timestep 0``),
+    each as (fresh, resume). Production checkpoints fall on block boundaries (``block_steps``),
+    the profile of each submission goes to ``profile.{PART}.txt`` and ``f_mp`` restarts at 0 in
+    each submission (``chain.chained_thermo(cumulative=["f_mp"])`` adds the running totals)."""
+    from .chain import PART_MARK, RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
+
+    out = {}
+    if equil_steps > 0:
+        body = thermo_commands(thermo_every) + [f"fix eq all nvt temp {temperature:g} {temperature:g} {tdamp_fs:g}"]
+        body += checkpoint_commands("run", restart_every)
+        fin = finish_commands("run", equil_steps, [f"write_restart {equil_final}"])
+        fresh = start_commands(ff, data=data) + [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
+        fresh += body + [TIMER_MARK, f"run {int(equil_steps)}"] + fin
+        res = start_commands(ff, restart=RESTART_MARK) + [f"timestep {timestep_fs:g}"] + body
+        res += [TIMER_MARK, f"run {int(equil_steps)} upto start 0 stop {int(equil_steps)}"] + fin
+        out["equil"] = ("\n".join(fresh) + "\n", "\n".join(res) + "\n")
+    prod = ["fix ens all nve",
+            f"fix mp all thermal/conductivity {int(exchange_every)} z {int(nbins)} swap {int(swaps)}",
+            "compute ke all ke/atom", f"variable tatom atom c_ke/(1.5*{kb:.10g})",
+            f"compute layers all chunk/atom bin/1d z lower {1.0 / nbins:.12g} units reduced",
+            f"fix prof all ave/chunk {int(sample_every)} {int(block_steps // sample_every)} {int(block_steps)} "
+            f"layers v_tatom file profile.{PART_MARK}.txt"]
+    prod += thermo_commands(thermo_every, extra="f_mp")
+    prod += checkpoint_commands("run", block_steps if restart_every > 0 else 0)
+    fin = finish_commands("run", production_steps)
+    if equil_steps > 0:
+        fresh = start_commands(ff, restart=equil_restart) + [f"timestep {timestep_fs:g}"]
+    else:
+        fresh = start_commands(ff, data=data) + [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
+    fresh += ["reset_timestep 0"] + prod + [TIMER_MARK, f"run {int(production_steps)}"] + fin
+    res = start_commands(ff, restart=RESTART_MARK) + [f"timestep {timestep_fs:g}"] + prod
+    res += [TIMER_MARK, f"run {int(production_steps)} upto start 0 stop {int(production_steps)}"] + fin
+    out["production"] = ("\n".join(fresh) + "\n", "\n".join(res) + "\n")
+    return out
 
 
 def expansion_script(ff, *, start_data: Optional[str], start_restart: Optional[str], timestep_fs: float,

@@ -58,6 +58,8 @@ class FakeLammps:
             elif w[0] == "write_data":
                 (workdir / w[1]).write_text(
                     f"fake\n\n202752 atoms\n4 atom types\n\n0 {L_BOX} xlo xhi\n0 {L_BOX} ylo yhi\n0 {L_BOX} zlo zhi\n\nMasses\n")
+            elif w[0] == "print" and "file" in w and w[1] == '"step':
+                (workdir / w[w.index("file") + 1]).write_text(f"step {step}\n")
             elif w[0] == "print" and "file" in w:
                 path = w[w.index("file") + 1]
                 (workdir / path).write_text(f"natoms 202752 mass 1943193.6 vol {L_BOX ** 3} lx {L_BOX} ly {L_BOX} "
@@ -94,12 +96,11 @@ class FakeLammps:
 def mocked(tmp_path_factory):
     mp = pytest.MonkeyPatch()
     fake = FakeLammps()
-    import mdprops.stages.conductivity as c
+    import mdprops.chain as ch
     import mdprops.stages.deform as d
     import mdprops.stages.equilibrate as e
-    import mdprops.stages.expansion as x
 
-    for mod in (c, d, e, x):
+    for mod in (ch, e):
         mp.setattr(mod, "run_input", fake)
 
     def fake_structure(st, ff, path, quiet=True):
@@ -163,11 +164,14 @@ def test_bulk_full_scale_commands(mocked):
 
 
 def test_conductivity_full_scale_commands(mocked):
-    (s,) = mocked["conductivity_scripts"]
+    equil, s = mocked["conductivity_scripts"]
+    assert "fix eq all nvt temp 300 300 10\n" in equil and "run 100000\n" in equil
+    assert "write_restart final.restart" in equil
     # 133.4 A / 4 A slabs -> 34 bins (even)
     assert "fix mp all thermal/conductivity 100 z 34 swap 1\n" in s
-    assert "fix eq all nvt temp 300 300 10\n" in s and "run 100000\n" in s and "run 1000000\n" in s
+    assert "equil/final.restart" in s and "reset_timestep 0" in s and "run 1000000\n" in s
     assert "compute layers all chunk/atom bin/1d z lower" in s and "thermo_style custom" in s and "f_mp" in s
+    assert "restart 100000 ckpt/run.*.restart" in s          # production checkpoints on block boundaries
     r = mocked["conductivity"]["results"]
     assert r["n_slabs"] == 34 and r["area_m2"] == pytest.approx((L_BOX * 1e-10) ** 2)
 
@@ -175,8 +179,12 @@ def test_conductivity_full_scale_commands(mocked):
 def test_expansion_full_scale_commands(mocked):
     ref, *targets = mocked["expansion_scripts"]
     assert "fix hold all npt temp 300 300 10 iso 1 1 100\n" in ref and "run 100000\n" in ref
-    assert len(targets) == 10
-    for T, s in zip(range(310, 401, 10), targets):
-        assert f"fix ramp all npt temp 300 {T} 10 iso 1 1 100\n" in s and "run 20000\n" in s
-        assert f"fix hold all npt temp {T} {T} 10 iso 1 1 100\n" in s and "run 80000\n" in s
+    assert "write_data reference.data nocoeff" in ref
+    # each target: a chained ramp run, then a chained hold run from the ramp's final restart
+    assert len(targets) == 20
+    for T, ramp, hold in zip(range(310, 401, 10), targets[0::2], targets[1::2]):
+        assert f"fix ramp all npt temp 300 {T} 10 iso 1 1 100\n" in ramp and "run 20000\n" in ramp
+        assert "write_restart final.restart" in ramp
+        assert f"fix hold all npt temp {T} {T} 10 iso 1 1 100\n" in hold and "run 80000\n" in hold
+        assert f"T_{T}/ramp/final.restart" in hold
     assert mocked["expansion"]["results"]["n_points"] == 11
