@@ -31,7 +31,8 @@ from mdsph.errors import InstabilityError, StabilityLimitError
 from .heat_operator import build_heat_pairs
 from .kernels.heat import explicit_heat_steps
 from .kernels.lucy import lucy_w
-from .kernels.solid import _adiabatic_sound_speed, cauchy_stress, scaled_accelerations
+from .kernels.solid import (_adiabatic_sound_speed, cauchy_stress, lattice_gradient_normalisation,
+                            scaled_accelerations)
 from .kernels.solid_step import leapfrog_step, work_arrays
 from .neighbours import build_neighbour_slots
 from .particles import ParticleSet
@@ -128,6 +129,11 @@ class CoupledRunner:
         self.te_coef = np.where(ps.mech & ~ps.fixed,
                                 3.0 * self.K * self.alpha * self.T0 / (ps.rho * ps.c), 0.0)
         self.skin = self.numerics.skin * ps.h
+        # lattice normalisation of the momentum sum's kernel gradient (removes the P-wave bias)
+        # (with the corrected velocity gradient only: the plain sums of the paper stay dual to each other)
+        nm_ = self.numerics
+        self.gnorm = (lattice_gradient_normalisation(ps.dx, ps.h, ps.dim)
+                      if nm_.momentum_correction and nm_.gradient_correction else 1.0)
         self.w_dp = lucy_w(ps.dx, ps.h, ps.dim)
         self.nbar = lucy_w(0.0, ps.h, ps.dim) / self.w_dp if self.w_dp > 0 else 0.0
         n = ps.n
@@ -228,7 +234,7 @@ class CoupledRunner:
         scaled_accelerations(st.x, st.v, st.rho, self.mass, self.sigma, self.p, self.E, self.K, self.alpha,
                              self.T0, ps.c, ps.mech, self.nbr, self.cnt, ps.h, ps.dim, nm.beta1, nm.beta2,
                              nm.artificial_pressure, self.nbar, self.w_dp, self.gravity, nm.damping,
-                             nm.inertia_scaling, self.cs, self.acc)
+                             nm.inertia_scaling, self.cs, self.acc, self.gnorm)
         return self.acc
 
     def synchronized_velocity(self, st: CoupledState) -> np.ndarray:
@@ -250,7 +256,7 @@ class CoupledRunner:
                       ps.nl_a, ps.nl_b, ps.mech, self.nbr, ps.h, ps.dim, nm.gradient_correction,
                       nm.beta1, nm.beta2, nm.artificial_pressure, self.nbar, self.w_dp, self.gravity,
                       nm.damping, nm.inertia_scaling, self.v_fixed_mask, self.v_fixed, self.any_fixed_v,
-                      self.te_coef, dt, self.P, self.Q, self.acc, self.drho, self.L, self.te_sum)
+                      self.te_coef, dt, self.P, self.Q, self.acc, self.drho, self.L, self.te_sum, self.gnorm)
         st.t += dt
         st.step += 1
         # heat conduction: sub-cycled (heat limit < dt) or multi-rate (heat limit > dt)

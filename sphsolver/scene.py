@@ -172,6 +172,10 @@ class Numerics(StrictModel):
     artificial_pressure: float = Field(0.0, ge=0.0, description="gamma of Monaghan's artificial pressure (0: off; the paper gives no value)")
     gradient_correction: bool = Field(
         True, description="normalise the velocity gradient by M_i^-1 (exact for linear fields, also at free surfaces); false: the paper's plain sums")
+    momentum_correction: bool = Field(
+        True, description="normalise the momentum sum's kernel gradient by the lattice moment (removes the P-wave "
+                          "speed bias of the plain sums: +2.6% in 2D, +0.8% in 1D at h/dx 1.8); applied with "
+                          "gradient_correction (the paper's plain sums, gradient_correction false, stay as printed)")
     damping: float = Field(0.0, ge=0.0, description="mass-proportional velocity damping [1/s] (dynamic relaxation for quasi-static runs; 0 = off)")
     cfl: float = Field(0.3, gt=0.0, le=1.0, description="c_s of the paper's CFL dt <= c_s h/(c + |v|)")
     skin: float = Field(0.1, ge=0.0, le=1.0, description="neighbour-list skin as a fraction of h; lists rebuilt when a particle moved skin/2")

@@ -205,13 +205,13 @@ def update_deviatoric_stress(S, L, strain, mu, nu, yield_stress, model, nl_a, nl
 
 @njit(cache=True, parallel=True, fastmath=True)
 def momentum_rate(x, v, rho, mass, sigma, p, cs, mech, nbr, cnt, h, dim, beta1, beta2,
-                  gamma, nbar, w_dp, gravity, damping, acc):
+                  gamma, nbar, w_dp, gravity, damping, acc, gnorm=1.0):
     """Pass 2 over pairs: dv_i/dt with viscosity Pi_ij and artificial pressure P^a_ij, plus
     the optional mass-proportional damping -damping * v_i (dynamic relaxation; 0 = off).
     ``x``, ``v``, ``acc``: (N, 3), unused components zero."""
     n = x.shape[0]
     alpha_d = lucy_alpha(h, dim)
-    kfac = 12.0 * alpha_d / (h * h)
+    kfac = 12.0 * alpha_d / (h * h) * gnorm   # gnorm: lattice normalisation of grad W (1 = paper)
     inv_h = 1.0 / h
     h2 = h * h
     eps_h2 = 0.01 * h2
@@ -328,14 +328,14 @@ def _drift_and_heat(x, v, rho, drho, T, te_coef, te_sum, dt):
 
 @njit(cache=True)
 def scaled_accelerations(x, v, rho, mass, sigma, p, E, K, alpha, T0, c_v, mech, nbr, cnt, h, dim, beta1,
-                         beta2, gamma, nbar, w_dp, gravity, damping, s_m, cs, acc):
+                         beta2, gamma, nbar, w_dp, gravity, damping, s_m, cs, acc, gnorm=1.0):
     """dv/dt with inertia scaling s_m, reproducing a mechanics-only mass scaling m' = s_m m:
     elastic and artificial-pressure terms carry 1/s_m; the viscosity Pi' = (...)/(s_m rhobar)
     times m'_j = s_m m_j does not, and mass-proportional damping stays -damping v, so both are
     pre-multiplied by s_m before the global division. Fills the wave speeds ``cs`` too."""
     _adiabatic_sound_speed(E, K, alpha, T0, c_v, rho, s_m, mech, cs)
     momentum_rate(x, v, rho, mass, sigma, p, cs, mech, nbr, cnt, h, dim, beta1 * s_m, beta2 * s_m,
-                  gamma, nbar, w_dp, gravity, damping * s_m, acc)
+                  gamma, nbar, w_dp, gravity, damping * s_m, acc, gnorm)
     if s_m != 1.0:
         inv = 1.0 / s_m
         for i in range(acc.shape[0]):
@@ -348,16 +348,34 @@ def scaled_accelerations(x, v, rho, mass, sigma, p, E, K, alpha, T0, c_v, mech, 
 def mechanical_step(x, v, rho, S, strain, T, plastic, eps_p, mass, rho0, K, alpha, T0, E, nu, mu, c_v,
                     yield_stress, model, nl_a, nl_b, mech, nbr, cnt, h, dim, correct, beta1, beta2, gamma,
                     nbar, w_dp, gravity, damping, s_m, fixed_mask, fixed_v, any_fixed, te_coef, dt,
-                    p, sigma, sigma_th, cs, acc, drho, L, te_sum, scratch):
+                    p, sigma, sigma_th, cs, acc, drho, L, te_sum, scratch, gnorm=1.0):
     """One leapfrog step of the solid composed from the per-term kernels above: the readable
     reference that ``kernels.solid_step.leapfrog_step`` (the solver's fused hot path) is
     tested against (tests/sph/test_solid_step.py).
     sigma^n -> a^n -> v^{n+1/2} -> (l, drho, div v) -> rho, S, T, x at n+1. In place."""
     cauchy_stress(S, rho, rho0, K, alpha, T, T0, mech, p, sigma, sigma_th)
     scaled_accelerations(x, v, rho, mass, sigma, p, E, K, alpha, T0, c_v, mech, nbr, cnt, h, dim, beta1,
-                         beta2, gamma, nbar, w_dp, gravity, damping, s_m, cs, acc)
+                         beta2, gamma, nbar, w_dp, gravity, damping, s_m, cs, acc, gnorm)
     _kick(v, acc, dt, fixed_mask, fixed_v, any_fixed)
     continuity_and_velocity_gradient(x, v, rho, mass, mech, nbr, cnt, h, dim, correct, drho, L, te_sum)
     update_deviatoric_stress(S, L, strain, mu, nu, yield_stress, model, nl_a, nl_b, mech, dt, plastic,
                              eps_p, scratch)
     _drift_and_heat(x, v, rho, drho, T, te_coef, te_sum, dt)
+
+
+def lattice_gradient_normalisation(dx: float, h: float, dim: int) -> float:
+    """g = 1 / (tr M / dim) of a full square/cubic lattice neighbourhood at spacing dx and
+    support h, M = sum_j V_j x_ji (x) grad_j W: the factor that makes the momentum sum's kernel
+    gradient exact for linear stress fields in the interior (at h/dx 1.8: M = 1.053 I in 2D,
+    1.016 in 1D). A global scalar, so pair forces stay antisymmetric (momentum conserved)."""
+    import numpy as _np
+    from .lucy import lucy_minus_dwdr_over_r as _mdw
+    m = int(math.ceil(h / dx)) + 1
+    ax = _np.arange(-m, m + 1) * dx
+    grids = _np.meshgrid(*([ax] * dim), indexing="ij")
+    pts = _np.stack([g.ravel() for g in grids], axis=1)
+    r = _np.linalg.norm(pts, axis=1)
+    r = r[(r > 0) & (r < h)]
+    # tr M / dim = (1/dim) sum_j V r^2 (-W'/r)
+    tr = sum(dx ** dim * rr * rr * _mdw(float(rr), h, dim) for rr in r) / dim
+    return 1.0 / tr if tr > 0 else 1.0

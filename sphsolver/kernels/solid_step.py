@@ -94,7 +94,7 @@ def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s
 
 @njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
 def momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, gravity, damping, s_m,
-                         v, fixed_mask, fixed_v, any_fixed, dt, acc, Q):
+                         v, fixed_mask, fixed_v, any_fixed, dt, acc, Q, gnorm=1.0):
     """Momentum equation (paper), 1D/2D: dv_i/dt = sum_j m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2
     - Pi_ij I - P^a_ij I) grad_i W_ij + g, with inertia scaling s_m (elastic and artificial
     pressure terms and g over s_m, viscosity and damping -damping v_i not: a mechanics-only
@@ -103,7 +103,7 @@ def momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
     n = P.shape[0]
     w = nbr.shape[1]
     alpha_d = lucy_alpha(h, dim)
-    kfac = 12.0 * alpha_d / (h * h)
+    kfac = 12.0 * alpha_d / (h * h) * gnorm   # gnorm: lattice normalisation of grad W (1 = paper)
     inv_h = 1.0 / h
     eps_h2 = 0.01 * h * h
     inv_s = 1.0 / s_m
@@ -180,13 +180,13 @@ def momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
 
 @njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
 def momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, gravity, damping, s_m,
-                         v, fixed_mask, fixed_v, any_fixed, dt, acc, Q):
+                         v, fixed_mask, fixed_v, any_fixed, dt, acc, Q, gnorm=1.0):
     """As ``momentum_and_kick_2d`` with all three components (``P``: MOM_WIDTH_3D rows,
     ``Q``: KIN_WIDTH_3D)."""
     n = P.shape[0]
     w = nbr.shape[1]
     alpha_d = lucy_alpha(h, dim)
-    kfac = 12.0 * alpha_d / (h * h)
+    kfac = 12.0 * alpha_d / (h * h) * gnorm   # gnorm: lattice normalisation of grad W (1 = paper)
     inv_h = 1.0 / h
     eps_h2 = 0.01 * h * h
     inv_s = 1.0 / s_m
@@ -444,7 +444,7 @@ def advance_particles(L, drho, te_sum, dt, mech, x, v, rho, S, strain, T, plasti
 def leapfrog_step(x, v, rho, S, strain, T, plastic, eps_p, mass, rho0, K, alpha, T0, E, nu, mu, c_v,
                   yield_stress, model, nl_a, nl_b, mech, nbr, h, dim, correct, beta1, beta2, gamma,
                   nbar, w_dp, gravity, damping, s_m, fixed_mask, fixed_v, any_fixed, te_coef, dt,
-                  P, Q, acc, drho, L, te_sum):
+                  P, Q, acc, drho, L, te_sum, gnorm=1.0):
     """One leapfrog step of the solid (docs/tmc-sph.md), in place:
     sigma^n -> a^n -> v^{n+1/2} -> (l, drho, div v) on (x^n, v^{n+1/2}) -> rho, S, T, x at n+1.
     ``P``, ``Q``: work arrays of MOM_WIDTH_* / KIN_WIDTH_* columns (3D widths when dim = 3)."""
@@ -452,10 +452,10 @@ def leapfrog_step(x, v, rho, S, strain, T, plastic, eps_p, mass, rho0, K, alpha,
     pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s_m, wide, P)
     if wide:
         momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, gravity, damping, s_m,
-                             v, fixed_mask, fixed_v, any_fixed, dt, acc, Q)
+                             v, fixed_mask, fixed_v, any_fixed, dt, acc, Q, gnorm)
     else:
         momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, gravity, damping, s_m,
-                             v, fixed_mask, fixed_v, any_fixed, dt, acc, Q)
+                             v, fixed_mask, fixed_v, any_fixed, dt, acc, Q, gnorm)
     continuity_and_velocity_gradient(Q, rho, nbr, mech, h, dim, correct, L, drho, te_sum)
     advance_particles(L, drho, te_sum, dt, mech, x, v, rho, S, strain, T, plastic, eps_p, mu, nu, yield_stress,
                       model, nl_a, nl_b, te_coef)

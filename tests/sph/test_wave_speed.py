@@ -1,0 +1,102 @@
+"""The P-wave speed of the solid converges to the analytical value under refinement.
+
+A bar (wide in 2D/3D, measured on its centre line) with nu = 0 (P-wave modulus = E, no
+lateral coupling), pushed at one end: the compression front travels at c = sqrt(E/rho). The plain SPH momentum sum carries the kernel's
+lattice moment (1.053 in 2D, 1.016 in 1D at h/dx 1.8), i.e. c +2.6% / +0.8%, the same at
+every resolution; the lattice normalisation of the momentum gradient (default) removes it.
+"""
+import math
+import os
+
+import numpy as np
+import pytest
+
+from mdsph.config import validate
+from sphsolver.coupled import CoupledRunner, initial_state, mechanical_limit
+from sphsolver.particles import build_particles
+from sphsolver.scene import Scene
+from sphsolver.thermal import build_thermal_operator
+
+E, RHO = 1.0e9, 1000.0
+C = math.sqrt(E / RHO)
+
+
+def measured_speed(dim, n, h_over_dx=1.8, correction=True):
+    """Front speed: the face x = 0 is pushed at V from t = 0; the point where the centre line's
+    velocity crosses V/2 is tracked while the front crosses the middle of the bar, and its speed
+    is the slope of a straight-line fit (start-up and end effects drop out)."""
+    L = 1.0
+    dx = L / (n - 1)
+    # a wide bar: the centre line sees full neighbourhoods (free lateral faces are far)
+    width = [dx * round(0.25 / dx)] * (dim - 1) if dim == 3 else [dx * round(0.5 / dx)] * (dim - 1)
+    V = 1e-3
+    d = {"name": "bar", "dimension": dim, "resolution": {"dx": dx, "h_over_dx": h_over_dx},
+         "physics": ["thermal", "mechanical"],
+         "materials": {"m": {"density": RHO, "specific_heat": 1000.0, "conductivity": 1e-6, "youngs_modulus": E,
+                             "poisson_ratio": 0.0, "thermal_expansion": 0.0}},
+         "bodies": [{"name": "b", "material": "m", "box": {"lower": [0.0] * dim, "upper": [L] + width},
+                     "initial_temperature": 300.0}],
+         "velocity_boundaries": [{"name": "piston", "region": {"body": "b", "side": "xmin",
+                                                              "layers": int(math.ceil(h_over_dx))},
+                                  "velocity": [V] + [None] * (dim - 1)}],
+         "numerics": {"beta1": 0.5, "beta2": 0.5, "momentum_correction": correction},
+         "time": {"end": 1.0, "outputs": []}, "output_vtu": False}
+    sc = validate(Scene, d, "<test>")
+    ps = build_particles(sc)
+    op = build_thermal_operator(ps, [], sc.numerics.laplacian)
+    runner = CoupledRunner(ps, sc.numerics, op.src, sc.numerics.laplacian, sc.time.dt_fraction, 1e9)
+    st = initial_state(ps)
+    runner.rebuild(st)
+    dt = 0.3 * mechanical_limit(ps, st, sc.numerics.cfl)
+    centre = np.all(np.abs(ps.x[:, 1:] - 0.5 * np.asarray(width)) <= 0.51 * dx, axis=1) if dim > 1 else \
+        np.ones(ps.n, dtype=bool)
+    line = np.flatnonzero(centre)
+    line = line[np.argsort(ps.x[line, 0])]
+    xs = ps.x[line, 0]
+    t = 0.0
+    ts, fronts = [], []
+    while t < 0.75 * L / C:
+        runner.step(st, dt, heat_dt_max=1e9, force_heat=False)
+        t += dt
+        if t < 0.25 * L / C:
+            continue
+        v = runner.synchronized_velocity(st)[line, 0]
+        k = int(np.argmax(v < 0.5 * V))          # first particle behind the front
+        if k == 0:
+            continue
+        f = xs[k - 1] + (xs[k] - xs[k - 1]) * (v[k - 1] - 0.5 * V) / (v[k - 1] - v[k])
+        ts.append(t)
+        fronts.append(f)
+    slope = np.polyfit(ts, fronts, 1)[0]
+    return float(slope)
+
+
+@pytest.mark.parametrize("dim", [1, 2])
+def test_p_wave_speed_converges_to_analytical(dim):
+    """1D: -0.36, -0.13, -0.05% at n = 41/81/161 (plain sums: +0.4, +0.7, +0.75%, i.e. toward
+    the +0.8% bias); 2D: -1.6, -0.7% at n = 41/81 (plain: +1.0, +1.9%, toward +2.6%)."""
+    ns = {1: (41, 81, 161), 2: (41, 81)}[dim]
+    errs = [abs(measured_speed(dim, n) / C - 1.0) for n in ns]
+    assert errs[-1] <= 0.01, errs
+    assert all(b < a for a, b in zip(errs, errs[1:])), errs      # converging
+
+
+@pytest.mark.skipif(os.environ.get("MDSPH_SPH_LONG") != "1", reason="3D wave speed: ~2 min; set MDSPH_SPH_LONG=1")
+def test_p_wave_speed_3d_converges():
+    """3D converges more slowly (-5.5, -2.9, -2.0% at n = 21/41/61, measured; n = 61 takes
+    minutes): the trend on 21/41 (opt-in, beyond the CI budget); the 1% target is not shown in 3D."""
+    errs = [abs(measured_speed(3, n) / C - 1.0) for n in (21, 41)]
+    assert errs[1] < 0.7 * errs[0] and errs[1] <= 0.035, errs
+
+
+def test_plain_sums_carry_the_lattice_bias():
+    """The test can fail: the paper's plain momentum sum in 2D runs fast, toward +2.6%."""
+    err = measured_speed(2, 81, correction=False) / C - 1.0
+    assert 0.01 < err < 0.04, err
+
+
+@pytest.mark.parametrize("h_over_dx", [1.5, 2.0, 2.5])
+def test_p_wave_speed_across_the_validated_support_range(h_over_dx):
+    """n = 121 in 2D: -0.13 / -0.48 / -0.71% at h/dx 1.5 / 2.0 / 2.5 (measured)."""
+    err = abs(measured_speed(2, 121, h_over_dx=h_over_dx) / C - 1.0)
+    assert err <= 0.01, err
