@@ -171,3 +171,67 @@ def structure_check(data: Path, cutoff_m: float = 1.5e-10) -> dict:
     return {"n_atoms": int(u.atoms.n_atoms),
             "density_kg_m3": float(u.atoms.masses.sum()) * 1e-3 / AVOGADRO / vol,
             "closest_pair_m": float(d.min()) * ANGSTROM if len(d) else None}
+
+
+#: element of each atomic mass (g/mol) that the polyimide and LJ data files use
+_ELEMENT_BY_MASS = {12.011: "C", 1.008: "H", 15.999: "O", 14.007: "N"}
+
+
+def _bond_graph(data: Path, replicate=(1, 1, 1)):
+    """(elements, bonds as a set of sorted index pairs, n_fragments) of a LAMMPS data file, with
+    bonds guessed by MDAnalysis from distances (minimum image; vdW radii x 0.55, MDAnalysis'
+    default rule). ``replicate``: the data file holds one unit that the run replicated."""
+    import warnings
+
+    import MDAnalysis as mda
+    from MDAnalysis.topology.guessers import guess_bonds
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        u = mda.Universe(str(data), format="DATA", atom_style="id type charge x y z")
+    masses = np.round(u.atoms.masses, 3)
+    try:
+        elements = np.array([_ELEMENT_BY_MASS[float(m)] for m in masses])
+    except KeyError as exc:
+        raise ArtefactError(f"{data}: atom mass {exc.args[0]} is not C, H, N or O (chemistry check)") from None
+    pos = u.atoms.positions
+    box = u.dimensions
+    radius = {"C": 1.7, "H": 1.1, "O": 1.52, "N": 1.55}
+    by_type = {str(t): radius[e] for t, e in zip(u.atoms.types, elements)}
+    bonds = guess_bonds(u.atoms, pos, box=box, vdwradii=by_type)
+    n = len(elements)
+    pairs = {tuple(sorted((int(a), int(b)))) for a, b in bonds}
+    # connected components (union-find)
+    parent = list(range(n))
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for a, b in pairs:
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            parent[ra] = rb
+    fragments = len({find(a) for a in range(n)})
+    return elements, pairs, fragments
+
+
+def chemistry_check(reference: Path, final: Path, units: int) -> dict:
+    """The polyimide's chemistry after a run, against the minimised start (``reference``): the
+    formula, the bonds guessed from distances (none broken or formed) and the connected
+    fragments (one cross-linked network per unit: ``units`` fragments). ``ok`` is all three."""
+    el0, b0, f0 = _bond_graph(reference)
+    el1, b1, f1 = _bond_graph(final)
+    formula = {e: int(np.count_nonzero(el1 == e)) for e in ("C", "H", "N", "O")}
+    same_formula = len(el0) == len(el1) and bool(np.all(el0 == el1))
+    broken = sorted(b0 - b1)
+    formed = sorted(b1 - b0)
+    ok = same_formula and not broken and not formed and f1 == units
+    return {"ok": bool(ok), "formula": formula, "same_formula_as_start": same_formula,
+            "bonds_start": len(b0), "bonds_final": len(b1), "bonds_broken": len(broken), "bonds_formed": len(formed),
+            "examples_broken": [[int(a) + 1, int(b) + 1] for a, b in broken[:5]],
+            "examples_formed": [[int(a) + 1, int(b) + 1] for a, b in formed[:5]],
+            "fragments_start": f0, "fragments_final": f1, "units": units,
+            "rule": "bonds guessed by MDAnalysis (d < 0.55 (r_i + r_j), vdW radii C 1.7, H 1.1, O 1.52, N 1.55 A)"}

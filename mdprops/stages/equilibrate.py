@@ -17,7 +17,7 @@ from pydantic import Field, model_validator
 
 from mdsph.artefacts import atomic_write_json, input_record
 from mdsph.config import StrictModel
-from mdsph.errors import ConfigError, MdsphError
+from mdsph.errors import ConfigError, InstabilityError, MdsphError
 from mdsph.progress import info, progress_bar
 
 from .. import analysis, scripts
@@ -29,7 +29,7 @@ from ..forcefield import MEMORY_KEYS, ForceField, ReaxFF
 from ..settings import RunSettings, choose_threads
 from ..structure import Structure, build_structure, replicate_of
 from ..units import ANGSTROM, ATM, FS, G_PER_CM3, GRAM_PER_MOL
-from .common import figure, read_info, reset_work, save_figure, structure_check, write_h5
+from .common import chemistry_check, figure, read_info, reset_work, save_figure, structure_check, write_h5
 
 Pair = Union[float, list[float]]
 
@@ -270,6 +270,16 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
                               f"{cfg.name}: density {d_mean / 1000:.3f} $\\pm$ {d_std / 1000:.3f} g/cm$^3$",
                               out_dir / "plots" / "density.png", paper_line=cfg.structure.kind == "polyimide")
 
+    chem = None
+    if cfg.structure.kind == "polyimide":
+        units = int(np.prod(replicate)) if replicate else 1
+        chem = chemistry_check(work / "min.data", out_dir / "final.data", units)
+        if not chem["ok"] and not cfg.smoke:
+            raise InstabilityError(
+                f"equilibrate {cfg.name}: chemistry check failed: {chem['bonds_broken']} bonds broken, "
+                f"{chem['bonds_formed']} formed, {chem['fragments_final']} fragments for {units} units "
+                f"(e.g. broken {chem['examples_broken']}, formed {chem['examples_formed']}; atom ids of "
+                f"{out_dir / 'final.data'}); the run's files are kept; lower the anneal temperature/pressure")
     inputs = []
     if isinstance(ff, ReaxFF):
         inputs.append(input_record(ff.path()))
@@ -284,6 +294,7 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
         "total_steps": int(total), "simulated_time_s": float(t_seg0),
         "structure": sinfo, "threads": threads,
         "final_structure_check": structure_check(out_dir / "final.data"),
+        "chemistry_check": chem,
         "md_katom_steps_per_s": (n_atoms * steps_run / md_wall / 1e3) if md_wall > 0 else None,
     }
     files = [out_dir / "data.h5", out_dir / "final.data", out_dir / "final.restart", plot]
