@@ -1,24 +1,50 @@
 """Common machinery of every stage command: load + override + validate the config, prepare
 the output directory, run, write the summary, turn user errors into one clear message.
 
-Overwriting a finished run (``--force``) stages the new run in a sibling directory and
-swaps it in only when it completed, so a crash or an injected write failure part-way never
-leaves a mix of old summary and new data: the old run stays whole until the new one is.
+Guarantees (docs/reliability.md):
+
+- one advisory lock per output directory (``OUT/.mdsph.lock``, ``flock``): a second run into
+  the same directory is refused at once (exit 6), whatever HDF5's own locking does;
+- a manifest (``OUT/.mdsph-manifest.json``) lists the files the stage wrote and the files that
+  were there before it (``foreign``); ``--force`` replaces only the former, never a user's file;
+- overwriting a finished run (``--force``) stages the new run in ``OUT/.mdsph-staging-<pid>``
+  (inside ``--out``) and swaps it in only when it completed, so a crash or a write failure
+  part-way leaves the old run whole;
+- SIGINT (exit 130) and SIGTERM (exit 143) unwind like an error: the resumable state
+  (checkpoint, partial trajectory) is kept and the same command resumes; SIGXFSZ is ignored so
+  a file-size limit becomes an EFBIG error (exit 4) instead of a crash;
+- stale temporary files of an earlier, killed run are removed (under the lock) before a run.
 """
 from __future__ import annotations
 
+import errno
+import json
 import os
+import re
 import shutil
+import signal
 import time
 from pathlib import Path
 from typing import Callable
 
 import typer
 
-from mdsph.artefacts import SUMMARY_NAME, check_writable, prepare_out_dir, write_summary
+from mdsph.artefacts import SUMMARY_NAME, atomic_write_json, check_writable, prepare_out_dir, write_summary
 from mdsph.config import load_config
-from mdsph.errors import InstabilityError, MdsphError
+from mdsph.errors import InstabilityError, MdsphError, OutputDirError, OutputWriteError
 from mdsph.progress import console
+from mdsph.safeio import LOCK_NAME, OutDirLock, check_out_arg
+
+MANIFEST_NAME = ".mdsph-manifest.json"
+STAGING_PREFIX = ".mdsph-staging-"
+TRASH_PREFIX = ".mdsph-old-"
+FAILED_NAME = ".mdsph-failed"
+#: names the machinery keeps in an output directory (never in a manifest, never foreign)
+INTERNAL = (LOCK_NAME, MANIFEST_NAME)
+#: temporary files of mdsph.artefacts.atomic_path (tempfile.mkstemp: ".<name>.<8 chars>.tmp")
+_TMP_RE = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")
+_IO_ERRNOS = {errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EIO, errno.EROFS}
+_IO_TEXT = ("No space left", "File too large", "errno = 28", "errno = 27", "Disk quota", "file write failed")
 
 
 def default_out(stage: str, config: Path) -> Path:
@@ -30,62 +56,253 @@ def fail(msg: str, code: int = 2):
     raise typer.Exit(code)
 
 
-def _swap_in(staging: Path, out_dir: Path) -> None:
-    trash = out_dir.parent / f".{out_dir.name}.old-{os.getpid()}"
-    os.replace(out_dir, trash)
-    os.replace(staging, out_dir)
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so the run unwinds like Ctrl-C (exit 143)."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+# ---------------------------------------------------------------------------- manifest
+def _is_internal(rel: str) -> bool:
+    first = rel.split("/", 1)[0]
+    return first in INTERNAL or first.startswith((STAGING_PREFIX, TRASH_PREFIX, FAILED_NAME))
+
+
+def _listing(root: Path) -> list[str]:
+    out = []
+    if not root.is_dir():
+        return out
+    for dirpath, dirnames, filenames in os.walk(root):
+        rel_dir = os.path.relpath(dirpath, root)
+        if rel_dir != "." and _is_internal(rel_dir.replace(os.sep, "/")):
+            dirnames[:] = []
+            continue
+        for name in filenames:
+            rel = name if rel_dir == "." else f"{rel_dir}/{name}".replace(os.sep, "/")
+            if not _is_internal(rel):
+                out.append(rel)
+    return sorted(out)
+
+
+def read_manifest(out: Path) -> dict | None:
+    p = out / MANIFEST_NAME
+    if not p.is_file() or p.is_symlink():
+        return None
+    try:
+        doc = json.loads(p.read_text())
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) and doc.get("schema") == "mdsph.manifest" else None
+
+
+def _legacy_written(out: Path) -> list[str]:
+    """A finished run from before manifests: the summary and the files it lists."""
+    try:
+        doc = json.loads((out / SUMMARY_NAME).read_text())
+        files = [f["path"] for f in doc.get("files", []) if isinstance(f, dict) and "path" in f]
+    except (OSError, ValueError, TypeError):
+        files = []
+    return [SUMMARY_NAME] + [f for f in files if not Path(f).is_absolute() and ".." not in Path(f).parts]
+
+
+def _write_manifest(out: Path, stage: str, foreign: list[str], written: list[str] | None) -> None:
+    atomic_write_json(out / MANIFEST_NAME, {"schema": "mdsph.manifest", "stage": stage,
+                                            "foreign": foreign, "written": written})
+
+
+def _clean_stale(out: Path) -> None:
+    """Remove temporary files and staging dirs of earlier killed runs (we hold the lock), and
+    the checkpoint a run killed between its summary and its clean-up left in a finished dir."""
+    try:
+        done = json.loads((out / SUMMARY_NAME).read_text()).get("status") == "complete"
+    except (OSError, ValueError, AttributeError):
+        done = False
+    if done:
+        for name in ("checkpoint.h5", ".particles.h5.partial"):
+            p = out / name
+            if p.is_file() and not p.is_symlink():
+                p.unlink()
+    for entry in out.iterdir():
+        if entry.name.startswith((STAGING_PREFIX, TRASH_PREFIX)) and entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry, ignore_errors=True)
+    for dirpath, dirnames, filenames in os.walk(out):
+        dirnames[:] = [d for d in dirnames if not d.startswith((STAGING_PREFIX, TRASH_PREFIX))]
+        for name in filenames:
+            if _TMP_RE.match(name):
+                try:
+                    os.unlink(os.path.join(dirpath, name))
+                except OSError:
+                    pass
+
+
+def _swap_in(staging: Path, out_dir: Path, old_written: list[str], new_written: list[str]) -> None:
+    """Replace the old run's files (and only those) with the staged run's; summary last."""
+    trash = out_dir / f"{TRASH_PREFIX}{os.getpid()}"
+    trash.mkdir()
+    order = [SUMMARY_NAME] + [f for f in old_written if f != SUMMARY_NAME]
+    for rel in order:                                   # old summary first: the dir is "unfinished"
+        src = out_dir / rel
+        if src.is_file() or src.is_symlink():
+            dst = trash / rel
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(src, dst)
+    for rel in [f for f in new_written if f != SUMMARY_NAME] + [SUMMARY_NAME]:
+        dst = out_dir / rel
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        if dst.is_symlink():
+            dst.unlink()
+        os.replace(staging / rel, dst)
+    # directories the old run created and left empty
+    for rel in sorted({str(Path(f).parent) for f in old_written if "/" in f}, key=len, reverse=True):
+        d = out_dir / rel
+        try:
+            d.rmdir()
+        except OSError:
+            pass
     shutil.rmtree(trash, ignore_errors=True)
+    shutil.rmtree(staging, ignore_errors=True)
 
 
+# ---------------------------------------------------------------------------- errors
+def _io_error(exc: BaseException) -> bool:
+    if isinstance(exc, OSError) and exc.errno in _IO_ERRNOS:
+        return True
+    return isinstance(exc, OSError) and any(t in str(exc) for t in _IO_TEXT)
+
+
+def _io_message(exc: BaseException, out_dir: Path) -> str:
+    what = {errno.ENOSPC: "the disk is full", errno.EFBIG: "a file-size limit was reached",
+            errno.EDQUOT: "the disk quota is exhausted", errno.EROFS: "the file system is read-only"}.get(
+        getattr(exc, "errno", None), "an I/O error")
+    if getattr(exc, "errno", None) is None:
+        text = str(exc)
+        what = ("the disk is full" if "No space" in text or "errno = 28" in text else
+                "a file-size limit was reached" if "too large" in text or "errno = 27" in text else what)
+    return (f"{out_dir}: writing the outputs failed: {what} ({exc}); nothing was marked complete and the "
+            f"previous state is kept (a resumable run resumes when the same command is re-run)")
+
+
+# ---------------------------------------------------------------------------- the stage
 def run_stage(stage: str, config: Path, model, runner: Callable, *, out: Path | None,
               overrides: list[str], quiet: bool, force: bool, resume: bool = False) -> dict:
     """``runner(cfg, resolved, out_dir, config_path, quiet)`` returns
-    ``{"results": ..., "files": [...], "inputs": [...]}``."""
+    ``{"results": ..., "files": [...], "inputs": [...], "after_summary": [callables]}``."""
     t0 = time.perf_counter()
-    out_dir = Path(out) if out is not None else default_out(stage, config)
-    created = not out_dir.exists()
     try:
-        cfg, resolved = load_config(config, model, overrides)
-        check_writable(out_dir)
-        prepare_out_dir(out_dir, force=force, resume=resume)
+        check_out_arg(out)
     except MdsphError as exc:
         fail(str(exc), exc.exit_code)
+    out_dir = Path(out) if out is not None else default_out(stage, config)
+    created = not out_dir.exists()
+    lock = None
+    old_handlers = {}
+    try:
+        old_handlers[signal.SIGTERM] = signal.signal(signal.SIGTERM, _on_sigterm)
+        if hasattr(signal, "SIGXFSZ"):
+            old_handlers[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    except ValueError:  # pragma: no cover - not the main thread (in-process callers)
+        pass
+    try:
+        try:
+            cfg, resolved = load_config(config, model, overrides)
+            check_writable(out_dir)
+            if out_dir.is_symlink() and not out_dir.is_dir():
+                raise OutputDirError(f"{out_dir}: is a dangling symbolic link; choose another --out")
+            try:
+                out_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise OutputDirError(f"{out_dir}: output directory cannot be created ({exc.strerror})") from None
+            if not out_dir.is_dir():
+                raise OutputDirError(f"{out_dir}: exists and is not a directory; choose another --out")
+            lock = OutDirLock(out_dir).acquire()
+            _clean_stale(out_dir)
+            prepare_out_dir(out_dir, force=force, resume=resume)
+        except MdsphError as exc:
+            if lock is None:
+                fail(str(exc), exc.exit_code)
+            raise
+        return _run_locked(stage, config, runner, cfg, resolved, out_dir, created, quiet, force, resume, t0)
+    except MdsphError as exc:
+        _cleanup(None, created, out_dir)
+        fail(str(exc), exc.exit_code)
+    except KeyboardInterrupt as exc:         # before the run started (loading, locking)
+        raise typer.Exit(143 if isinstance(exc, Terminated) else 130)
+    finally:
+        if lock is not None:
+            lock.release()
+            if created and out_dir.is_dir() and not _listing(out_dir) and not (out_dir / SUMMARY_NAME).exists():
+                shutil.rmtree(out_dir, ignore_errors=True)
+        for sig, h in old_handlers.items():
+            try:
+                signal.signal(sig, h)
+            except (ValueError, TypeError):  # pragma: no cover
+                pass
+
+
+def _run_locked(stage, config, runner, cfg, resolved, out_dir: Path, created, quiet, force, resume, t0):
+    old_manifest = read_manifest(out_dir)
+    finished = (out_dir / SUMMARY_NAME).exists()
+    if old_manifest is not None:
+        foreign = [f for f in old_manifest.get("foreign", []) if (out_dir / f).exists()]
+        old_written = old_manifest.get("written") or []
+    else:
+        old_written = _legacy_written(out_dir) if finished else []
+        foreign = [f for f in _listing(out_dir) if f not in old_written]
+    if old_manifest is None or old_manifest.get("written") is None or not finished:
+        _write_manifest(out_dir, stage, foreign, old_manifest.get("written") if old_manifest else None)
     staging = None
     run_dir = out_dir
-    if force and not resume and (out_dir / SUMMARY_NAME).exists():
+    if force and not resume and finished:
         # (a stage that resumes in place, like `study`, passes resume=True and is not staged)
-        staging = out_dir.parent / f".{out_dir.name}.staging-{os.getpid()}"
+        staging = out_dir / f"{STAGING_PREFIX}{os.getpid()}"
         shutil.rmtree(staging, ignore_errors=True)
-        staging.mkdir(parents=True)
+        staging.mkdir()
         run_dir = staging
     try:
         payload = runner(cfg, resolved, run_dir, str(config), quiet)
         path = write_summary(run_dir, schema=f"mdsph.{stage}", config=resolved, config_path=str(config),
                              inputs=payload.get("inputs", []), results=payload["results"],
                              wall_time_s=time.perf_counter() - t0, files=payload.get("files", []))
+        for fn in payload.pop("after_summary", []) or []:
+            fn()
+        new_written = [f for f in _listing(run_dir) if staging is not None or f not in foreign]
         if staging is not None:
-            _swap_in(staging, out_dir)
+            _swap_in(staging, out_dir, old_written, new_written)
             path = out_dir / SUMMARY_NAME
+        _write_manifest(out_dir, stage, foreign, new_written)
     except InstabilityError as exc:
         write_summary(run_dir, schema=f"mdsph.{stage}", config=resolved, config_path=str(config),
                       inputs=[], results={"diagnostic": str(exc)}, wall_time_s=time.perf_counter() - t0,
                       status="unstable")
         where = run_dir
-        if staging is not None:   # keep the finished run; the failed attempt goes beside it
-            where = out_dir.parent / f"{out_dir.name}.failed"
+        if staging is not None:   # keep the finished run; the failed attempt goes beside it, inside --out
+            where = out_dir / FAILED_NAME
             shutil.rmtree(where, ignore_errors=True)
             os.replace(staging, where)
+        else:
+            _write_manifest(out_dir, stage, foreign, [f for f in _listing(out_dir) if f not in foreign])
         fail(f"{exc}\n(diagnostic and last good outputs kept in {where})", exc.exit_code)
-    except MdsphError as exc:
+    except MdsphError:
         _cleanup(staging, created, out_dir)
-        fail(str(exc), exc.exit_code)
-    except KeyboardInterrupt:
-        _cleanup(staging, False, out_dir)
-        console.print("[yellow]interrupted[/]")
-        raise typer.Exit(130)
-    except BaseException:
-        _cleanup(staging, False, out_dir)
         raise
+    except KeyboardInterrupt as exc:
+        _cleanup(staging, False, out_dir)
+        term = isinstance(exc, Terminated)
+        console.print(f"[yellow]{'terminated' if term else 'interrupted'}[/]: re-run the same command to resume")
+        raise typer.Exit(143 if term else 130)
+    except typer.Exit:
+        raise
+    except Exception as exc:
+        _cleanup(staging, False, out_dir)
+        if _io_error(exc):
+            err = OutputWriteError(_io_message(exc, out_dir))
+            fail(str(err), err.exit_code)
+        if os.environ.get("MDSPH_DEBUG"):
+            raise
+        fail(f"internal error in stage '{stage}' ({type(exc).__name__}: {exc}); this is a bug, please report "
+             f"it (MDSPH_DEBUG=1 shows the traceback)", 1)
     if not quiet:
         console.print(f"[green]{stage} done[/]: {path}")
     return payload
@@ -94,5 +311,6 @@ def run_stage(stage: str, config: Path, model, runner: Callable, *, out: Path | 
 def _cleanup(staging: Path | None, created: bool, out_dir: Path) -> None:
     if staging is not None:
         shutil.rmtree(staging, ignore_errors=True)
-    if created and out_dir.exists() and not any(out_dir.iterdir()):
-        shutil.rmtree(out_dir, ignore_errors=True)
+    if created and out_dir.is_dir() and not _listing(out_dir):
+        for name in (MANIFEST_NAME,):
+            (out_dir / name).unlink(missing_ok=True)

@@ -139,9 +139,9 @@ def prepare_out_dir(out: Path | str, *, force: bool = False, resume: bool = Fals
                 f"or choose another --out")
     try:
         out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".mdsph-write-probe"
-        probe.write_text("ok")
-        probe.unlink()
+        fd, probe = tempfile.mkstemp(prefix=".mdsph-write-probe.", dir=out)   # O_EXCL: never follows a link
+        os.close(fd)
+        os.unlink(probe)
     except OSError as exc:
         raise OutputDirError(f"{out}: output directory is not writable ({exc.strerror})") from None
     return out
@@ -205,10 +205,14 @@ def read_artefact(path: Path | str, expected_schema: str | tuple[str, ...],
     if not path.exists():
         raise ArtefactError(f"{path}: artefact not found (expected a {' or '.join(expected)} artefact; "
                             f"run that stage first or fix the path)")
+    from .safeio import load_json_text, read_input_bytes
+
+    data = read_input_bytes(path, ArtefactError, what="artefact")
     try:
-        doc = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ArtefactError(f"{path}: artefact cannot be read ({exc})") from None
+        doc = load_json_text(data.decode("utf-8"), path)
+    except UnicodeDecodeError as exc:
+        raise ArtefactError(f"{path}: artefact is corrupt (not UTF-8 JSON: byte 0x{data[exc.start]:02x} "
+                            f"at offset {exc.start})") from None
     except json.JSONDecodeError as exc:
         raise ArtefactError(f"{path}: artefact is corrupt or truncated (invalid JSON at line "
                             f"{exc.lineno}: {exc.msg})") from None

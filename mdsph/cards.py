@@ -53,13 +53,18 @@ PROPERTY_UNITS = {
 
 
 def _num(value, where: str) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ArtefactError(f"{where} has a non-numeric value {value!r}") from None
-    if isinstance(value, bool) or not math.isfinite(out):
+    if isinstance(value, bool):
+        raise ArtefactError(f"{where} is {json_bool(value)} (a boolean); it must be a finite number")
+    if not isinstance(value, (int, float)):
+        raise ArtefactError(f"{where} has a non-numeric value {value!r} (a JSON number is expected)")
+    out = float(value)
+    if not math.isfinite(out):
         raise ArtefactError(f"{where} is {value!r} (must be a finite number)")
     return out
+
+
+def json_bool(v: bool) -> str:
+    return "true" if v else "false"
 
 
 #: properties that must be strictly positive
@@ -77,10 +82,12 @@ def check_card(doc: dict, path: Path | str) -> dict:
         if key not in PROPERTY_UNITS:
             raise ArtefactError(f"{path}: unknown property '{key}' (allowed: {', '.join(PROPERTY_UNITS)})")
         value = entry.get("value") if isinstance(entry, dict) else entry
-        try:
-            value = float(value)
-        except (TypeError, ValueError):
-            raise ArtefactError(f"{path}: property '{key}' has a non-numeric value {value!r}") from None
+        if isinstance(value, bool):
+            raise ArtefactError(f"{path}: property '{key}' is {json_bool(value)} (a boolean); it must be a number")
+        if not isinstance(value, (int, float)):
+            raise ArtefactError(f"{path}: property '{key}' has a non-numeric value {value!r} "
+                                f"(a JSON number is expected)")
+        value = float(value)
         if not math.isfinite(value):
             raise ArtefactError(f"{path}: property '{key}' is {value} (must be a finite number)")
         if key in POSITIVE and value <= 0:

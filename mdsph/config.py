@@ -14,15 +14,61 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, field_validator, model_validator
 
 from .errors import ConfigError
 
 
-class StrictModel(BaseModel):
-    """Base of every config model: unknown keys are errors, values validated on assignment."""
+def _safe_name(v: str) -> str:
+    from .safeio import check_safe_name
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    return check_safe_name(v)
+
+
+#: a name that becomes part of a file or HDF5 group name (no '/', '..', NUL, <= 100 chars)
+SafeName = typing.Annotated[str, AfterValidator(_safe_name)]
+
+
+def _allows_bool(annotation) -> bool:
+    """Whether a field annotation accepts a YAML boolean (bool, Any, a Literal of bools)."""
+    if annotation is bool or annotation is Any or annotation is typing.Any:
+        return True
+    origin = typing.get_origin(annotation)
+    if origin is typing.Literal:
+        return any(isinstance(a, bool) for a in typing.get_args(annotation))
+    if origin is typing.Annotated:
+        return _allows_bool(typing.get_args(annotation)[0])
+    if origin is None:
+        return annotation is object
+    if origin in (dict,):
+        args = typing.get_args(annotation)
+        return _allows_bool(args[1]) if len(args) == 2 else True
+    return any(_allows_bool(a) for a in typing.get_args(annotation))
+
+
+def _has_bool(value, depth: int = 0) -> bool:
+    if isinstance(value, bool):
+        return True
+    if isinstance(value, (list, tuple)) and depth < 3:
+        return any(_has_bool(v, depth + 1) for v in value)
+    return False
+
+
+class StrictModel(BaseModel):
+    """Base of every config model: unknown keys are errors, values validated on assignment,
+    every float finite (inf/nan rejected; ``allow_inf_nan=False``) and a YAML boolean never
+    read as a number (``true`` is not 1)."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool_numbers(cls, value, info):
+        field = cls.model_fields.get(info.field_name)
+        if field is not None and _has_bool(value) and not _allows_bool(field.annotation):
+            raise ValueError("a YAML boolean (true/false) where a number, string or section is expected "
+                             "(true is not read as 1)")
+        return value
 
 
 class TimeWindow(StrictModel):
@@ -49,10 +95,16 @@ class TimeWindow(StrictModel):
 # ----------------------------------------------------------------------------- loading
 def _parse_value(text: str) -> Any:
     """Parse an override value as YAML (so 1e-3, true, [1, 2] and 'auto' all work)."""
+    from .safeio import load_yaml_text
+
+    if text == "":
+        return ""
     try:
-        return yaml.safe_load(text) if text != "" else ""
-    except yaml.YAMLError:
-        return text
+        return load_yaml_text(text, "--set value")
+    except ConfigError as exc:
+        if "malformed YAML" in str(exc):
+            return text
+        raise
 
 
 def apply_override(data: dict, assignment: str, source: str = "--set") -> None:
@@ -91,20 +143,13 @@ def apply_override(data: dict, assignment: str, source: str = "--set") -> None:
 
 
 def read_yaml(path: Path) -> dict:
+    """The one loader of config files: a regular UTF-8 file, duplicate keys rejected, aliases
+    bounded (see :mod:`mdsph.safeio`)."""
+    from .safeio import load_yaml_text, read_input_text
+
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: config file not found")
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
+    text = read_input_text(path, ConfigError, what="config file")
+    data = load_yaml_text(text, path)
     if data is None:
         data = {}
     if not isinstance(data, dict):

@@ -27,3 +27,36 @@ class InstabilityError(MdsphError):
 
 class StabilityLimitError(MdsphError):
     """A user time step above the stability limit."""
+
+
+class LimitError(MdsphError):
+    """A run whose estimated cost (particles, steps, memory, output size, grid points) is above
+    a documented limit; the message holds the estimate and the key that raises the limit."""
+
+    exit_code = 5
+
+
+class LockedError(OutputDirError):
+    """Another mdsph run holds the output directory's lock."""
+
+    exit_code = 6
+
+
+class OutputWriteError(MdsphError):
+    """Writing an output failed (disk full, file-size limit, I/O error); the previous state is kept."""
+
+    exit_code = 4
+
+
+#: exit codes of the console script (README "Exit codes")
+EXIT_CODES = {
+    0: "success",
+    1: "internal error (a bug: please report it; MDSPH_DEBUG=1 shows the traceback)",
+    2: "invalid config, input artefact or output directory (the message names file, key and value)",
+    3: "the run went unstable (diagnostic summary and last good outputs kept)",
+    4: "writing an output failed: disk full, file-size limit, I/O error (previous state kept)",
+    5: "refused by a cost limit (particles, steps, memory, output size, grid points; raise it with limits.*)",
+    6: "the output directory is locked by another running mdsph command",
+    130: "interrupted by SIGINT (Ctrl-C); re-run the same command to resume",
+    143: "terminated by SIGTERM; re-run the same command to resume",
+}

@@ -34,7 +34,7 @@ from typing import Any, Literal, Optional, Union
 import yaml
 from pydantic import Field, PositiveFloat, PositiveInt, field_validator, model_validator
 
-from .config import StrictModel, _parse_value, apply_override, read_yaml, validate
+from .config import SafeName, StrictModel, _parse_value, apply_override, read_yaml, validate
 from .errors import ConfigError, MdsphError
 
 #: stages a study can drive (the ``mdsph`` sub-commands that take ``CONFIG --set --out``)
@@ -59,7 +59,7 @@ class PlotSpec(StrictModel):
     group: Optional[str] = Field(None, description="sweep key: one line per value of it")
     logx: bool = False
     logy: bool = False
-    name: Optional[str] = Field(None, description="file name (plots/<name>.png); default <y>_vs_<x>")
+    name: Optional[SafeName] = Field(None, description="file name (plots/<name>.png); default <y>_vs_<x>")
     title: Optional[str] = None
 
 

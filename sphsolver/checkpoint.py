@@ -19,6 +19,7 @@ import numpy as np
 
 from mdsph.artefacts import SCHEMA_VERSIONS, atomic_path
 from mdsph.errors import ArtefactError
+from mdsph.safeio import safe_subpath
 
 NAME = "checkpoint.h5"
 
@@ -27,8 +28,21 @@ def scene_digest(scene) -> str:
     return hashlib.sha256(scene.model_dump_json().encode()).hexdigest()
 
 
+def arrays_digest(meta: dict, arrays: dict[str, np.ndarray]) -> str:
+    """sha256 over the meta (without its digest) and every array's name, dtype, shape and bytes."""
+    h = hashlib.sha256(json.dumps({k: v for k, v in meta.items() if k != "state_sha256"},
+                                  sort_keys=True).encode())
+    for k in sorted(arrays):
+        a = np.ascontiguousarray(arrays[k])
+        h.update(f"{k}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
 def save(out_dir: Path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
-    path = Path(out_dir) / NAME
+    path = safe_subpath(out_dir, NAME)
+    arrays = {k: np.asarray(v) for k, v in arrays.items()}
+    meta = {**meta, "state_sha256": arrays_digest(meta, arrays)}
     with atomic_path(path) as tmp:
         with h5py.File(tmp, "w") as f:
             f.attrs["schema"] = "mdsph.checkpoint"
@@ -42,6 +56,8 @@ def save(out_dir: Path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
 def load(out_dir: Path, digest: str) -> tuple[dict, dict[str, np.ndarray]] | None:
     """The checkpoint in ``out_dir`` (None if there is none). Refuses one made by another scene."""
     path = Path(out_dir) / NAME
+    if path.is_symlink():
+        raise ArtefactError(f"{path}: is a symbolic link; refusing to read it as a checkpoint")
     if not path.exists():
         return None
     try:
@@ -53,8 +69,11 @@ def load(out_dir: Path, digest: str) -> tuple[dict, dict[str, np.ndarray]] | Non
                 raise ArtefactError(f"{path}: checkpoint schema version {version} is not supported")
             meta = json.loads(f.attrs["meta"])
             arrays = {k: f[k][...] for k in f.keys()}
-    except (OSError, KeyError, ValueError) as exc:
+    except (OSError, KeyError, ValueError, TypeError) as exc:
         raise ArtefactError(f"{path}: checkpoint is unreadable ({exc}); remove it or use --force") from None
+    if meta.get("state_sha256") != arrays_digest(meta, arrays):
+        raise ArtefactError(f"{path}: checkpoint is corrupt or was modified (its state does not match the "
+                            f"sha256 it was written with); remove it or pass --force to start over")
     if meta.get("scene_sha256") != digest:
         raise ArtefactError(f"{path}: checkpoint was made by a different scene config; rerun with the same "
                             f"config and --set values to resume, or pass --force to start over")

@@ -24,20 +24,41 @@ import numpy as np
 
 from mdsph import __version__
 from mdsph.artefacts import atomic_path, atomic_write_text
+from mdsph.safeio import ensure_subdir, safe_subpath
+
+
+class ResumeMismatch(Exception):
+    """The partial trajectory does not hold the frames the checkpoint says were written."""
 
 
 class H5MDWriter:
     def __init__(self, path: Path, dim: int, n: int, box_lo, box_hi, parameters: dict,
                  resume_frames: int | None = None):
         self.path = Path(path)
-        self.tmp = self.path.with_name(f".{self.path.name}.partial")
+        out = self.path.parent
+        safe_subpath(out, self.path.name)
+        self.tmp = safe_subpath(out, f".{self.path.name}.partial")
         self.n = n
         self.dim = dim
-        if resume_frames is not None and self.tmp.exists():
-            self.f = h5py.File(self.tmp, "a")
-            self._truncate(resume_frames)
-            return
-        self.f = h5py.File(self.tmp, "w")
+        if resume_frames is not None:
+            if not self.tmp.exists() and self.path.exists() and not self.path.is_symlink():
+                os.replace(self.path, self.tmp)       # interrupted after the trajectory was closed
+            if not self.tmp.exists() and resume_frames > 0:
+                raise ResumeMismatch(f"{self.tmp}: missing")
+            if self.tmp.exists():
+                try:
+                    self.f = h5py.File(self.tmp, "a")
+                except OSError as exc:
+                    raise ResumeMismatch(f"{self.tmp}: unreadable ({exc})") from None
+                try:
+                    self._truncate(resume_frames)
+                except BaseException:
+                    self.f.close()
+                    raise
+                return
+        if self.tmp.is_symlink() or self.tmp.exists():
+            self.tmp.unlink()                          # a stale partial, or a planted link (never followed)
+        self.f = h5py.File(self.tmp, "w-")             # O_EXCL: fails rather than follow a link
         h5 = self.f.create_group("h5md")
         h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
         a = h5.create_group("author")
@@ -56,14 +77,23 @@ class H5MDWriter:
             par.attrs[k] = v
 
     def _truncate(self, frames: int):
-        """Drop frames written after the checkpoint being resumed (they will be rewritten)."""
+        """Drop frames written after the checkpoint being resumed (they will be rewritten);
+        refuse (ResumeMismatch) when a series holds fewer frames than the checkpoint says."""
+        short: list[str] = []
+        seen = [0]
+
         def visit(name, obj):
             if isinstance(obj, h5py.Group) and {"step", "time", "value"} <= set(obj.keys()):
+                seen[0] += 1
                 for key in ("step", "time", "value"):
                     ds = obj[key]
+                    if ds.shape[0] < frames and name.startswith("particles/"):
+                        short.append(f"{name}/{key}: {ds.shape[0]} < {frames}")
                     if ds.shape[0] > frames:
                         ds.resize((frames, *ds.shape[1:]))
         self.f.visititems(visit)
+        if short or (frames > 0 and seen[0] == 0):
+            raise ResumeMismatch("; ".join(short) or "no series")
 
     def write_series(self, path: str, step: int, time: float, value) -> None:
         """Append one value to a time series under ``path`` (e.g. observables/energy/kinetic)."""
@@ -114,23 +144,55 @@ class H5MDWriter:
     def flush(self):
         self.f.flush()
 
-    def close(self, keep: bool = True):
+    def close(self, keep: bool = True, publish: bool = True):
+        """Close; ``publish`` renames the partial file to its final name, ``keep=False``
+        deletes it, ``publish=False`` leaves it for a resume."""
         self.f.close()
-        if keep:
-            os.replace(self.tmp, self.path)
-        else:
+        if not keep:
             self.tmp.unlink(missing_ok=True)
+        elif publish:
+            # a canonical copy (every dataset written whole, in name order): an appended-to,
+            # truncated and resumed file and an uninterrupted one become the same bytes
+            with atomic_path(self.path) as tmp:
+                canonical_copy(self.tmp, tmp)
+            self.tmp.unlink()
+
+
+def canonical_copy(src: Path, dst: Path) -> None:
+    """Copy an HDF5 file object by object in sorted name order, each dataset written in one
+    piece with its dtype, chunking, compression and maxshape (deterministic bytes)."""
+    def attrs(a, b):
+        for k in sorted(a.attrs.keys()):
+            b.attrs[k] = a.attrs[k]
+
+    def copy(a, b):
+        attrs(a, b)
+        for name in sorted(a.keys()):
+            obj = a[name]
+            if isinstance(obj, h5py.Group):
+                copy(obj, b.create_group(name))
+            else:
+                kw = {}
+                if obj.chunks is not None:
+                    kw.update(chunks=obj.chunks, maxshape=obj.maxshape)
+                if obj.compression is not None:
+                    kw.update(compression=obj.compression, compression_opts=obj.compression_opts)
+                data = obj[()]
+                ds = b.create_dataset(name, data=data, dtype=obj.dtype, **kw)
+                attrs(obj, ds)
+
+    with h5py.File(src, "r") as fa, h5py.File(dst, "w", track_order=False) as fb:
+        copy(fa, fb)
 
 
 class VTUSeries:
     """One ``.vtu`` per output time (vertex cells, point data) plus the ``.pvd`` index."""
 
     def __init__(self, out_dir: Path, name: str, resume_times: list[float] | None = None):
-        self.dir = Path(out_dir) / "vtu"
-        self.dir.mkdir(parents=True, exist_ok=True)
+        self.dir = ensure_subdir(out_dir, "vtu")
         self.name = name
         self.entries: list[tuple[float, str]] = []
-        self.pvd = Path(out_dir) / f"{name}.pvd"
+        self.pvd = safe_subpath(out_dir, f"{name}.pvd")
         for k, t in enumerate(resume_times or []):
             self.entries.append((t, f"vtu/{name}_{k:04d}.vtu"))
 
@@ -150,7 +212,7 @@ class VTUSeries:
             point_data[k] = v
         mesh = meshio.Mesh(pts, [("vertex", np.arange(n).reshape(-1, 1))], point_data=point_data)
         fname = f"{self.name}_{index:04d}.vtu"
-        with atomic_path(self.dir / fname) as tmp:
+        with atomic_path(safe_subpath(self.dir, fname)) as tmp:
             meshio.write(tmp, mesh, file_format="vtu")
         self.entries.append((time, f"vtu/{fname}"))
         self._write_pvd()

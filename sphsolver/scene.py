@@ -12,7 +12,7 @@ from typing import Literal, Optional, Union
 
 from pydantic import Field, PositiveFloat, PositiveInt, model_validator
 
-from mdsph.config import StrictModel, TimeWindow
+from mdsph.config import SafeName, StrictModel, TimeWindow
 
 
 class Resolution(StrictModel):
@@ -138,7 +138,7 @@ class TimeControl(TimeWindow):
 
 
 class Probe(StrictModel):
-    name: str
+    name: SafeName = Field(description="probe name (an HDF5 group and plot file name)")
     kind: Literal["line", "point"] = "line"
     start: Optional[list[float]] = Field(None, description="line start [m]")
     end: Optional[list[float]] = Field(None, description="line end [m]")
@@ -193,13 +193,13 @@ class SlabSeriesReference(StrictModel):
 class Analysis(StrictModel):
     reference: Optional[SlabSeriesReference] = Field(None, description="analytical solution compared along the probes")
     plot_probes: list[str] = Field(default_factory=list, description="probes plotted vs the reference")
-    plot_fields: list[str] = Field(default_factory=lambda: ["temperature"],
+    plot_fields: list[SafeName] = Field(default_factory=lambda: ["temperature"],
                                    description="fields plotted along the probes")
     field_snapshots: bool = Field(True, description="coupled runs: PNG maps of |u| at every output time")
 
 
 class Scene(StrictModel):
-    name: str = Field(description="scene name (used in output names)")
+    name: SafeName = Field(description="scene name (used in output file names: letters, digits, _ . + -)")
     dimension: Literal[1, 2, 3]
     resolution: Resolution
     materials: dict[str, Material]

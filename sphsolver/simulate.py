@@ -14,15 +14,16 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from mdsph.errors import StabilityLimitError
+from mdsph.errors import ArtefactError, StabilityLimitError
 from mdsph.progress import info, progress_bar
+from mdsph.safeio import ensure_subdir
 
 from . import checkpoint as ckpt
 from . import _threads
 from ._threads import set_threads
 from .analytical import slab_series
 from .kernels.heat import explicit_heat_steps
-from .output import H5MDWriter, VTUSeries
+from .output import H5MDWriter, ResumeMismatch, VTUSeries
 from .particles import ParticleSet, build_particles
 from .scene import Scene
 from .thermal import build_thermal_operator, check_state, output_schedule, run_implicit
@@ -84,8 +85,16 @@ class SceneRun:
         frames = self.state[0]["frames_written"] if self.state else None
         times = self.state[0]["frame_times"] if self.state else None
         lo, hi = ps.x.min(axis=0), ps.x.max(axis=0)
-        self.h5 = H5MDWriter(self.out_dir / "particles.h5", ps.dim, ps.n, lo, hi, parameters,
-                             resume_frames=frames)
+        try:
+            self.h5 = H5MDWriter(self.out_dir / "particles.h5", ps.dim, ps.n, lo, hi, parameters,
+                                 resume_frames=frames)
+        except ResumeMismatch as exc:
+            # the trajectory does not hold what the checkpoint promises (e.g. killed mid-write):
+            # start over; the integrators are deterministic, so the result is the same
+            info(f"[yellow]cannot resume[/] ({exc}); starting {scene.name} over", quiet)
+            self.state, frames, times = None, None, None
+            ckpt.remove(self.out_dir)
+            self.h5 = H5MDWriter(self.out_dir / "particles.h5", ps.dim, ps.n, lo, hi, parameters)
         self.vtu = VTUSeries(self.out_dir, scene.name, resume_times=times) if scene.output_vtu else None
         self.frame_times: list[float] = list(times or [])
         self.clock = ckpt.Clock(scene.checkpoint_interval_s)
@@ -122,10 +131,37 @@ class SceneRun:
                                      "frames_written": len(self.frame_times),
                                      "frame_times": self.frame_times}, arrays)
 
-    def close(self, ok: bool):
-        self.h5.close(keep=True)
-        if ok:
-            ckpt.remove(self.out_dir)
+    def close(self, ok: bool, interrupted: bool = False):
+        """``ok``: publish particles.h5 (the checkpoint goes only after the summary is written:
+        :meth:`finish`). Interrupted with a checkpoint: keep the partial trajectory for the
+        resume. Unstable: publish what was written (the last good outputs)."""
+        resumable = interrupted and (self.out_dir / ckpt.NAME).exists()
+        self.h5.close(keep=True, publish=not resumable)
+
+    def finish(self):
+        ckpt.remove(self.out_dir)
+
+    def verify(self, times: list[float]):
+        """Before a run says complete: every output frame is in particles.h5 (and in the VTU
+        series), with the scheduled times."""
+        path = self.out_dir / "particles.h5"
+        problems = []
+        with h5py.File(path, "r") as f:
+            def visit(name, obj):
+                if isinstance(obj, h5py.Group) and {"step", "time", "value"} <= set(obj.keys()):
+                    t = obj["time"][...]
+                    if obj["value"].shape[0] != len(times) or obj["step"].shape[0] != len(times) \
+                            or len(t) != len(times) or not np.array_equal(t, np.asarray(times, dtype=float)):
+                        problems.append(f"{name}: {len(t)} frames at {t.tolist()[:8]}")
+            f["particles/all"].visititems(visit)
+        if self.vtu is not None:
+            missing = [e for _, e in self.vtu.entries if not (self.out_dir / e).is_file()]
+            if len(self.vtu.entries) != len(times) or missing:
+                problems.append(f"vtu: {len(self.vtu.entries)} entries, missing {missing[:3]}")
+        if problems:
+            raise ArtefactError(f"{path}: the finished run's outputs are incomplete ({'; '.join(problems[:3])}, "
+                                f"expected {len(times)} frames at {times[:8]}); not marked complete -- "
+                                f"rerun with --force")
 
 
 def probe_history(h5path: Path) -> dict[str, list[tuple[float, dict]]]:
@@ -205,7 +241,7 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
 
     t_int0 = _time.perf_counter()
     startup = _seconds_since_process_start()
-    ok = False
+    ok = interrupted = False
     try:
         with progress_bar(f"simulate {scene.name}", total=float(scene.time.end), quiet=quiet) as bar:
             if tc.integrator == "explicit":
@@ -218,10 +254,14 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
                                      x=ps.x, bounds=bounds, on_progress=lambda t: bar.update(completed=t))
                 T = stats.pop("T")
         ok = True
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
         # keep what was written (last good outputs) even when the run went unstable
-        run.close(ok)
+        run.close(ok, interrupted)
     t_int = _time.perf_counter() - t_int0
+    run.verify(times)
 
     hist = probe_history(out_dir / "particles.h5")
     errors = reference_errors(scene, ps, hist)
@@ -262,7 +302,7 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         for name, errs in errors.items():
             txt = ", ".join(f"{e['time']:g} s: {e['max_abs_temperature_error_K']:.3g} K" for e in errs)
             info(f"  max |T - analytical| along '{name}': {txt}", quiet)
-    return {"results": results, "files": files, "inputs": material_inputs(ps)}
+    return {"results": results, "files": files, "inputs": material_inputs(ps), "after_summary": [run.finish]}
 
 
 def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, bounds, chunk, bar) -> dict:
@@ -307,8 +347,7 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
 
 def make_plots(scene: Scene, ps: ParticleSet, probe_hist: dict, out_dir: Path) -> list[Path]:
     files = []
-    pdir = out_dir / "plots"
-    pdir.mkdir(exist_ok=True)
+    pdir = ensure_subdir(out_dir, "plots")
     names = scene.analysis.plot_probes or list(ps.probes)
     for name in names:
         hist = [(t, f) for t, f in probe_hist.get(name, []) if t > 0]

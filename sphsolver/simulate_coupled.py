@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from mdsph.progress import info, progress_bar
+from mdsph.safeio import ensure_subdir
 
 from . import _threads
 from ._threads import set_threads
@@ -82,7 +83,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
 
     t_int0 = _time.perf_counter()
     startup = _seconds_since_process_start()
-    ok = False
+    ok = interrupted = False
     try:
         with progress_bar(f"simulate {scene.name} (TMC-SPH)", total=float(scene.time.end), quiet=quiet) as bar:
             stats = run_coupled(runner, st, times, dt_user, scene.numerics.cfl, scene.time.force_dt, on_output,
@@ -91,9 +92,13 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
                                 on_checkpoint=lambda meta, arrays, force: run.checkpoint(meta, arrays, force),
                                 frames_written=len(run.frame_times))
         ok = True
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
-        run.close(ok)
+        run.close(ok, interrupted)
     t_int = _time.perf_counter() - t_int0
+    run.verify(times)
     h5path = out_dir / "particles.h5"
     hist = probe_history(h5path)
     errors = reference_errors(scene, ps, hist)
@@ -136,7 +141,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         for name, errs in errors.items():
             txt = ", ".join(f"{e['time']:g} s: {e['max_abs_temperature_error_K']:.3g} K" for e in errs)
             info(f"  max |T - analytical| along '{name}': {txt}", quiet)
-    return {"results": results, "files": files, "inputs": material_inputs(ps)}
+    return {"results": results, "files": files, "inputs": material_inputs(ps), "after_summary": [run.finish]}
 
 
 def read_energies(h5path: Path) -> list[dict]:
@@ -179,8 +184,7 @@ def field_snapshots(scene, h5path: Path, out_dir: Path) -> list[Path]:
 def displacement_plots(scene, ps, probe_hist, out_dir: Path) -> list[Path]:
     """Displacement along each plotted probe vs the static thermal-strain solution."""
     files = []
-    pdir = out_dir / "plots"
-    pdir.mkdir(exist_ok=True)
+    pdir = ensure_subdir(out_dir, "plots")
     for name in scene.analysis.plot_probes or list(ps.probes):
         hist = [(t, f) for t, f in probe_hist.get(name, []) if t > 0]
         if not hist or "displacement" not in hist[0][1]:

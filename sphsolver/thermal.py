@@ -57,8 +57,9 @@ class ThermalOperator:
                 free = ~self.fixed
                 Af = A[free][:, free]
                 if Af.shape[0] > 2:
+                    v0 = np.random.default_rng(0).standard_normal(Af.shape[0])  # seeded: deterministic limit
                     lam = spla.eigs(Af, k=1, which="LM", return_eigenvectors=False, tol=1e-6,
-                                    maxiter=5000)
+                                    maxiter=5000, v0=v0)
                     lam = float(np.abs(lam[0]))
                     if lam > 0:
                         return 2.0 / lam, "eigenvalue"
