@@ -94,6 +94,25 @@ def _plot(path: Path, x, times, temperature, cfg, edges):
     plt.close(fig)
 
 
+def _check_cost(cfg, config_path: str) -> None:
+    """Refuse (exit 5) node and step counts above cfg.limits before anything is allocated."""
+    from mdsph.errors import LimitError
+
+    lim = cfg.limits
+    if cfg.nodes > lim.max_nodes:
+        raise LimitError(f"{config_path}: key 'nodes': {cfg.nodes:.3g} nodes is above limits.max_nodes = "
+                         f"{lim.max_nodes:.3g} (about {cfg.nodes * 80 / 1e9:.3g} GB); raise it with "
+                         f"--set limits.max_nodes={cfg.nodes}")
+    steps = cfg.time.end / cfg.time.dt
+    if steps > lim.max_steps:
+        raise LimitError(f"{config_path}: key 'time.dt': time.end / time.dt = {steps:.3g} steps is above "
+                         f"limits.max_steps = {lim.max_steps:.3g}; raise it with --set limits.max_steps={steps:.3g}")
+    if steps * cfg.nodes > lim.max_node_steps:
+        raise LimitError(f"{config_path}: key 'nodes': {cfg.nodes} nodes x {steps:.3g} steps = "
+                         f"{steps * cfg.nodes:.3g} node-steps is above limits.max_node_steps = "
+                         f"{lim.max_node_steps:.3g}; raise it with --set limits.max_node_steps={steps * cfg.nodes:.3g}")
+
+
 def run_fdm(cfg, resolved: dict, out_dir: Path, config_path: str, quiet: bool) -> dict:
     """Stage driver: materials -> grid -> solve -> data.h5 + plot; returns run_stage's payload."""
     import h5py
@@ -103,6 +122,7 @@ def run_fdm(cfg, resolved: dict, out_dir: Path, config_path: str, quiet: bool) -
     from mdsph.errors import StabilityLimitError
     from sphsolver import fdm
 
+    _check_cost(cfg, config_path)
     props, inputs = resolve_layer_materials(cfg, config_path)
     grid = fdm.discretise_bar([layer.thickness for layer in cfg.layers], [p["density"] for p in props],
                               [p["specific_heat"] for p in props], [p["conductivity"] for p in props],

@@ -74,7 +74,24 @@ def config_reference(out: Path = typer.Option(Path("docs/config-reference.md"), 
     parts.append(model_reference("simulate: scene file", Scene))
     for title, model in _extra_models():
         parts.append(model_reference(title, model))
-    atomic_write_text(out, "\n".join(parts))
+    from mdsph.errors import OutputDirError
+    from .stage import fail
+
+    try:
+        if str(out).strip() == "":
+            raise OutputDirError("--out '': an empty file name is not allowed")
+        if out.is_dir():
+            raise OutputDirError(f"{out}: is a directory; config-reference --out takes a file name "
+                                 f"(e.g. {out / 'config-reference.md'})")
+        if out.is_symlink():
+            raise OutputDirError(f"{out}: is a symbolic link; refusing to write through it")
+        if out.parent.exists() and not out.parent.is_dir():
+            raise OutputDirError(f"{out.parent}: is not a directory")
+        atomic_write_text(out, "\n".join(parts))
+    except OutputDirError as exc:
+        fail(str(exc), exc.exit_code)
+    except OSError as exc:
+        fail(f"{out}: cannot write ({exc.strerror or exc})", 4 if exc.errno in (28, 27, 122) else 2)
     typer.echo(f"wrote {out}")
 
 

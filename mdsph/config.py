@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import typing
 from pathlib import Path
 from typing import Any
@@ -61,14 +62,17 @@ class StrictModel(BaseModel):
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
-    @field_validator("*", mode="before")
+    @model_validator(mode="before")
     @classmethod
-    def _no_bool_numbers(cls, value, info):
-        field = cls.model_fields.get(info.field_name)
-        if field is not None and _has_bool(value) and not _allows_bool(field.annotation):
-            raise ValueError("a YAML boolean (true/false) where a number, string or section is expected "
-                             "(true is not read as 1)")
-        return value
+    def _no_bool_numbers(cls, data):
+        if isinstance(data, dict):
+            for name, field in cls.model_fields.items():
+                key = field.alias or name
+                if key in data and _has_bool(data[key]) and not _allows_bool(field.annotation):
+                    # the marker lets format_validation_error put the key into the location
+                    raise ValueError(f"[key {key}] a YAML boolean (true/false) where a number, string or "
+                                     f"section is expected (true is not read as 1)")
+        return data
 
 
 class TimeWindow(StrictModel):
@@ -257,7 +261,14 @@ def format_validation_error(path: Path | str, exc: ValidationError, model: type[
             msg = err["msg"]
             if msg.startswith("Value error, "):
                 msg = msg[len("Value error, "):]
-            lines.append(f"  - key '{key}': got {_fmt_value(err.get('input'))}: {msg}")
+            value = err.get("input")
+            m = re.match(r"^\[key ([^\]]+)\] (.*)$", msg, re.S)
+            if m:
+                sub = m.group(1)
+                value = value.get(sub) if isinstance(value, dict) else value
+                key = f"{key}.{sub}" if key != "<top level>" else sub
+                msg = m.group(2)
+            lines.append(f"  - key '{key}': got {_fmt_value(value)}: {msg}")
     return "\n".join(lines)
 
 

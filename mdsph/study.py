@@ -79,6 +79,7 @@ class StudyConfig(StrictModel):
     workers: PositiveInt = Field(1, description="points run concurrently (local process pool)")
     timeout_s: PositiveFloat = Field(3600.0, description="kill a point after this wall time [s]")
     plots: list[PlotSpec] = Field(default_factory=list)
+    max_points: PositiveInt = Field(10_000, description="cost guard: largest number of points (refused above, exit 5)")
 
     @field_validator("sweep")
     @classmethod
@@ -167,6 +168,19 @@ def format_value(v: Any) -> str:
     if isinstance(v, dict):
         return "{" + ", ".join(f"{json.dumps(str(k))}: {format_value(x)}" for k, x in v.items()) + "}"
     return json.dumps(str(v))
+
+
+def count_points(sweep: dict[str, list], mode: str = "grid", linked: list[list[str]] = ()) -> int:
+    """How many points :func:`expand_points` makes, without making them."""
+    if mode == "zip":
+        return max((len(v) for v in sweep.values()), default=0)
+    group_of = {k: tuple(g) for g in linked for k in g}
+    axes = []
+    for k in sweep:
+        g = group_of.get(k, (k,))
+        if g not in axes:
+            axes.append(g)
+    return math.prod(len(sweep[a[0]]) for a in axes)
 
 
 def expand_points(sweep: dict[str, list], mode: str = "grid", linked: list[list[str]] = ()) -> list[dict]:
@@ -497,6 +511,13 @@ def run_study(cfg: StudyConfig, out_dir: Path, *, study_path: str, quiet: bool =
     if not base.is_file():
         raise ConfigError(f"{study_path}: key 'config': got '{cfg.config}': base config {base} not found "
                           f"(paths are relative to the study file)")
+    n_points = count_points(cfg.sweep, cfg.mode, cfg.linked)
+    if n_points > cfg.max_points:
+        from .errors import LimitError
+
+        raise LimitError(f"{study_path}: key 'sweep': the {cfg.mode} has {n_points:.3g} points, above "
+                         f"max_points = {cfg.max_points}; sweep fewer values or raise it with "
+                         f"--set max_points={n_points}")
     points = expand_points(cfg.sweep, cfg.mode, cfg.linked)
     check_points(cfg, study_path_p, base, points)
 

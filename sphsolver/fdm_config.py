@@ -49,6 +49,14 @@ class MassScaling(StrictModel):
     layers: Optional[list[str]] = Field(None, description="names of the scaled layers (default: all)")
 
 
+class FDMLimits(StrictModel):
+    """Cost guards checked before the grid is built (docs/reliability.md)."""
+
+    max_nodes: PositiveFloat = Field(1e6, description="largest node count")
+    max_steps: PositiveFloat = Field(1e8, description="largest number of time steps (time.end / time.dt)")
+    max_node_steps: PositiveFloat = Field(1e11, description="largest nodes x steps")
+
+
 class FDMConfig(StrictModel):
     name: str = Field(description="run name")
     description: Optional[str] = Field(None, description="free text")
@@ -60,6 +68,7 @@ class FDMConfig(StrictModel):
     time: FDMTime
     mass_scaling: MassScaling = Field(default_factory=MassScaling,
                                       description="mirror an SPH scene's mass scaling (k and rho times factor)")
+    limits: FDMLimits = Field(default_factory=FDMLimits, description="cost guards (refused above)")
 
     @field_validator("layers")
     @classmethod

@@ -65,10 +65,54 @@ def _probe_field(run_dir: Path, probe: str, field: str, t: float):
         return x.astype(float), grp[f"{field}/value"][j].astype(float)
 
 
+def _check_run(cfg: InsulationReportConfig, key: str, doc: dict) -> None:
+    """The run given as ``key`` must be a coupled plate run with what the report reads."""
+    run = Path(getattr(cfg, key))
+    path = run / "particles.h5"
+    where = f"key '{key}' ({run})"
+    try:
+        bodies = doc["config"]["bodies"]
+        if not bodies or bodies[0].get("reference_temperature") is None and key == "bare":
+            raise ArtefactError(f"{where}: its first body has no reference_temperature")
+        if "mechanical" not in doc["config"].get("physics", []):
+            raise ArtefactError(f"{where}: is a thermal-only run; the report needs coupled (thermal + mechanical) "
+                                f"runs of the plates")
+        with h5py.File(path, "r") as f:
+            part = f["particles/all"]
+            for name in ("temperature", "thermal_strain", "thermal_stress", "material_id", "initial_position"):
+                if name not in part:
+                    raise ArtefactError(f"{where}: {path} has no field '{name}'")
+            grp = f.get(f"observables/probes/{cfg.probe}")
+            if grp is None:
+                have = sorted(f["observables/probes"].keys()) if "observables/probes" in f else []
+                raise ArtefactError(f"{where}: has no probe '{cfg.probe}' (has: {', '.join(have) or 'none'}); "
+                                    f"set 'probe'")
+            times = part["temperature/time"][...]
+            for t in cfg.times:
+                _index(times, t, f"{where}: {path}")
+    except ArtefactError:
+        raise
+    except (OSError, KeyError, TypeError, ValueError, IndexError) as exc:
+        raise ArtefactError(f"{where}: is not a run this report can read ({type(exc).__name__}: {exc})") from None
+
+
 def make_report(cfg: InsulationReportConfig, out_dir: Path) -> dict:
     docs = {k: read_artefact(getattr(cfg, k), "mdsph.simulate") for k in ("bare", "insulated")}
     for k in ("fdm_bare", "fdm_insulated"):
         read_artefact(getattr(cfg, k), "mdsph.fdm")
+    for k in ("bare", "insulated"):
+        _check_run(cfg, k, docs[k])
+    try:
+        return _make_report(cfg, out_dir, docs)
+    except ArtefactError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise ArtefactError(f"the runs given (bare {cfg.bare}, insulated {cfg.insulated}, fdm_bare {cfg.fdm_bare}, "
+                            f"fdm_insulated {cfg.fdm_insulated}) do not fit the report "
+                            f"({type(exc).__name__}: {exc}); give the runs of configs/reports/") from None
+
+
+def _make_report(cfg: InsulationReportConfig, out_dir: Path, docs: dict) -> dict:
     bare, ins = _frames(cfg.bare), _frames(cfg.insulated)
     T0 = float(docs["bare"]["config"]["bodies"][0]["reference_temperature"])
     plots = out_dir / "plots"

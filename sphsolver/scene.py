@@ -180,6 +180,17 @@ class Numerics(StrictModel):
     min_pair_distance: float = Field(0.2, gt=0.0, lt=1.0, description="instability watch: stop when two particles come closer than this times dx")
 
 
+class Limits(StrictModel):
+    """Cost guards, checked before anything is allocated (docs/reliability.md); raise one with
+    ``--set limits.KEY=VALUE`` to run a bigger scene on purpose."""
+
+    max_particles: PositiveFloat = Field(5e6, description="largest particle count (estimated from the boxes and dx)")
+    max_steps: PositiveFloat = Field(1e8, description="largest number of time steps (time.end / dt)")
+    max_particle_steps: PositiveFloat = Field(1e12, description="largest particles x steps (about 3 h at 1e8 particle-steps/s)")
+    max_memory_bytes: PositiveFloat = Field(16e9, description="largest estimated memory [bytes]")
+    max_output_bytes: PositiveFloat = Field(50e9, description="largest estimated output size [bytes] (particles.h5 + VTU)")
+
+
 class SlabSeriesReference(StrictModel):
     kind: Literal["slab_series"] = "slab_series"
     axis: Literal["x", "y", "z"] = Field("x", description="axis along which T varies")
@@ -215,6 +226,7 @@ class Scene(StrictModel):
     numerics: Numerics = Field(default_factory=Numerics)
     analysis: Analysis = Field(default_factory=Analysis)
     output_vtu: bool = Field(True, description="write one .vtu per output time and a .pvd collection")
+    limits: Limits = Field(default_factory=Limits, description="cost guards (refused above; see docs/reliability.md)")
     checkpoint_interval_s: Optional[float] = Field(
         60.0, ge=0.0, description="wall-clock seconds between checkpoints (checkpoint.h5; also at every output); "
                                   "null: none. A re-run into the same directory resumes from it")

@@ -19,6 +19,7 @@ from mdsph.progress import info, progress_bar
 from mdsph.safeio import ensure_subdir
 
 from . import checkpoint as ckpt
+from .cost import check_size, check_steps, estimate_particles
 from . import _threads
 from ._threads import set_threads
 from .analytical import slab_series
@@ -202,6 +203,9 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     t_wall0 = _time.perf_counter()
     out_dir = Path(out_dir)
     threads = set_threads(scene.numerics.threads)
+    check_size(scene, scene_path)
+    if scene.time.dt != "auto":
+        check_steps(scene, float(scene.time.dt), estimate_particles(scene), "the given", scene_path)
     ps = build_particles(scene, scene_path)
     t_build0 = _time.perf_counter()
     op = build_thermal_operator(ps, scene.heat_sources, scene.numerics.laplacian)
@@ -224,11 +228,15 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
                     f"time.force_dt: true to run it anyway")
     else:
         dt_max = None if tc.dt == "auto" else float(tc.dt)
+    if dt_max is not None:
+        check_steps(scene, dt_max, ps.n, "the explicit" if tc.dt == "auto" else "the given", scene_path)
 
-    bounds = None
-    if not scene.heat_sources:
-        vals = np.concatenate([ps.T_init, ps.T_fixed[ps.fixed]])
-        bounds = (float(vals.min()), float(vals.max()))
+    vals = np.concatenate([ps.T_init, ps.T_fixed[ps.fixed]])
+    bounds = (float(vals.min()), float(vals.max()))
+    # with sources the maximum principle still bounds a stable step: each step moves max(T) up
+    # by at most dt max(src) and min(T) down by dt max(-src) -> a runaway (|T| ~ 1e42 from a dt
+    # just above the limit) is caught at the first chunk that leaves the widening band
+    src_rate = (float(max(op.src.max(), 0.0)), float(max(-op.src.min(), 0.0))) if scene.heat_sources else (0.0, 0.0)
 
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,
                                         "laplacian": scene.numerics.laplacian, "integrator": tc.integrator},
@@ -245,13 +253,13 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     try:
         with progress_bar(f"simulate {scene.name}", total=float(scene.time.end), quiet=quiet) as bar:
             if tc.integrator == "explicit":
-                stats = _explicit_with_checkpoints(op, ps, times, dt_max, run, on_output, bounds,
+                stats = _explicit_with_checkpoints(op, ps, times, dt_max, run, on_output, (bounds, src_rate),
                                                    scene.numerics.chunk_steps, bar)
                 T = stats.pop("T")
             else:
                 stats = run_implicit(op, ps.T_init.copy(), times, scheme=tc.implicit_scheme, dt=dt_max,
                                      steps_per_output=tc.implicit_steps_per_output, on_output=on_output,
-                                     x=ps.x, bounds=bounds, on_progress=lambda t: bar.update(completed=t))
+                                     x=ps.x, bounds=None if scene.heat_sources else bounds, on_progress=lambda t: bar.update(completed=t))
                 T = stats.pop("T")
         ok = True
     except KeyboardInterrupt:
@@ -305,6 +313,13 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     return {"results": results, "files": files, "inputs": material_inputs(ps), "after_summary": [run.finish]}
 
 
+def _band(bounds, t: float) -> tuple[float, float]:
+    """Physical temperature range at time t: the initial/held range widened by the largest
+    source (sink) heating rate times t, plus 5% slack of the source part (corrected Laplacian)."""
+    (lo, hi), (up, down) = bounds
+    return lo - 1.05 * down * t, hi + 1.05 * up * t
+
+
 def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, bounds, chunk, bar) -> dict:
     """Forward Euler through ``times`` with checkpoints at chunk boundaries; resumable.
 
@@ -333,7 +348,7 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
                 done += m
                 step += m
                 steps_here += m
-                check_state(T, step, t_prev + done * dt, ps.x, bounds)
+                check_state(T, step, t_prev + done * dt, ps.x, _band(bounds, t_prev + done * dt))
                 bar.update(completed=t_prev + done * dt)
                 if done < nsteps:
                     run.checkpoint({"t": t_prev + done * dt, "interval": k, "done": done, "step": step},

@@ -11,7 +11,8 @@ from mdsph.safeio import ensure_subdir
 
 from . import _threads
 from ._threads import set_threads
-from .coupled import CoupledRunner, energies, initial_state, run_coupled
+from .cost import check_size, check_steps, estimate_particles
+from .coupled import CoupledRunner, energies, initial_state, mechanical_limit, run_coupled
 from .kernels.solid import von_mises
 from .particles import build_particles
 from .scene import Scene
@@ -53,6 +54,9 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     t_wall0 = _time.perf_counter()
     out_dir = Path(out_dir)
     threads = set_threads(scene.numerics.threads)
+    check_size(scene, scene_path)
+    if scene.time.dt != "auto":
+        check_steps(scene, float(scene.time.dt), estimate_particles(scene), "the given", scene_path)
     ps = build_particles(scene, scene_path)
     times = output_schedule(scene.time.end, scene.time.outputs)
     # thermal limit from the static operator of the initial configuration
@@ -64,6 +68,9 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     runner = CoupledRunner(ps, scene.numerics, op.src, scene.numerics.laplacian, scene.time.dt_fraction,
                            th_limit, g)
     st = initial_state(ps)
+    if scene.time.dt == "auto":
+        check_steps(scene, mechanical_limit(ps, st, scene.numerics.cfl, scene.numerics.inertia_scaling), ps.n,
+                    "the mechanical (CFL)", scene_path)
     dt_user = None if scene.time.dt == "auto" else float(scene.time.dt)
     plane = "plane strain" if ps.dim == 2 else ("uniaxial strain" if ps.dim == 1 else "3D")
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,

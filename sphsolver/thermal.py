@@ -109,7 +109,8 @@ def check_state(T: np.ndarray, step: int, t: float, x: np.ndarray, bounds: tuple
             raise InstabilityError(
                 f"unstable at step {step} (t = {t:.6g} s): temperature {T[i]:.6g} K at particle {i}, "
                 f"position {np.round(x[i], 6).tolist()} left the physical range [{lo:.6g}, {hi:.6g}] K "
-                f"(no sources); reduce dt or check the scene; the last good output is kept")
+                f"(initial and held temperatures, widened by any heat source); reduce dt or check the scene; "
+                f"the last good output is kept")
 
 
 def run_explicit(op: ThermalOperator, T: np.ndarray, times: list[float], dt_max: float,

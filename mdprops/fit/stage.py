@@ -64,6 +64,19 @@ def _resolve(path: Path, config_path: str | None) -> Path:
     return p
 
 
+def _same_lengths(inp: StageInput, names: list[str]) -> None:
+    """Series read together (same parent group) must have one length."""
+    by_parent: dict[str, list[str]] = {}
+    for n in names:
+        by_parent.setdefault(n.rsplit("/", 1)[0], []).append(n)
+    for parent, group in by_parent.items():
+        lengths = {n: len(inp.data[n]) for n in group if n in inp.data}
+        if len(set(lengths.values())) > 1:
+            txt = ", ".join(f"'{n}' {k}" for n, k in lengths.items())
+            raise ArtefactError(f"{inp.data_path}: datasets of '{parent}' differ in length ({txt}); "
+                                f"they must be one series each")
+
+
 def _read_h5(inp: StageInput, wanted: dict[str, str], groups: tuple[str, ...] = ()) -> None:
     """Load datasets ``{path: unit}`` of inp.data_path; ``groups`` are listed recursively."""
     import h5py
@@ -95,6 +108,10 @@ def _read_h5(inp: StageInput, wanted: dict[str, str], groups: tuple[str, ...] = 
                         for ds in obj:
                             if isinstance(obj[ds], h5py.Dataset):
                                 _take(inp, obj[ds], f"{g}/{sub}/{ds}", None)
+            _same_lengths(inp, [n for n in wanted])
+            for g in groups:
+                for sub in h5[g]:
+                    _same_lengths(inp, [k for k in inp.data if k.startswith(f"{g}/{sub}/")])
             for name in list(wanted):
                 parent = name.rsplit("/", 1)[0]
                 if parent and parent in h5:
@@ -104,7 +121,15 @@ def _read_h5(inp: StageInput, wanted: dict[str, str], groups: tuple[str, ...] = 
 
 
 def _take(inp: StageInput, ds, name: str, unit: str | None) -> None:
+    if ds.dtype.kind not in "fiu" or ds.dtype.kind == "b":
+        raise ArtefactError(f"{inp.data_path}: dataset '{name}' holds {ds.dtype} values, expected numbers "
+                            f"(the {inp.stage} layout of docs/artefacts.md)")
+    if ds.ndim != 1:
+        raise ArtefactError(f"{inp.data_path}: dataset '{name}' has shape {ds.shape}, expected a 1-D series")
     arr = np.asarray(ds[()], dtype=float)
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.argmax(~np.isfinite(arr)))
+        raise ArtefactError(f"{inp.data_path}: dataset '{name}' holds a non-finite value ({arr[bad]}) at index {bad}")
     got = ds.attrs.get("unit")
     if isinstance(got, bytes):
         got = got.decode()

@@ -28,7 +28,7 @@ from .common import EquilibratedState, StageBase, figure, mark_done, reset_work,
 
 class DeformBase(StageBase):
     seeds: list[int] = Field([101, 202, 303, 404, 505, 606, 707, 808], min_length=1, description="velocity seeds, one independent run each (paper: 8)")
-    temperature_K: float = Field(300.0, gt=0, description="temperature of the Gaussian initial velocities")
+    temperature_K: float = Field(300.0, gt=0, le=1e5, description="temperature of the Gaussian initial velocities")
     strain_rate_per_s: float = Field(5e9, gt=0, description="engineering strain rate (paper: 5e-6 /fs = 5e9 /s)")
     pre_equilibration_steps: int = Field(0, ge=0, description="optional NVT steps at temperature_K before deforming (paper: 0)")
 

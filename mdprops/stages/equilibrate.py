@@ -58,6 +58,11 @@ class Segment(StrictModel):
                 raise ValueError(f"{name} must be a number or [start, stop]")
         if self.ensemble == "npt" and self.pressure_Pa is None:
             raise ValueError("an npt segment needs pressure_Pa")
+        from mdprops.thermo_check import MAX_TEMPERATURE_K
+
+        for t in self.temps():
+            if not 0 < t <= MAX_TEMPERATURE_K:
+                raise ValueError(f"temperature_K {t:g} K is outside (0, {MAX_TEMPERATURE_K:g}] K")
         return self
 
     def temps(self) -> tuple[float, float]:
@@ -184,6 +189,11 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
             sel = (step >= begin) & (step <= end)
             if k > 0:
                 sel &= step > begin  # first row repeats the previous segment's last
+            if seg.ensemble in ("nvt", "npt"):
+                from mdprops.thermo_check import check_temperature
+
+                check_temperature(rest[0][sel], seg.temps()[1], f"{config_path}: segment '{seg.name}' "
+                                  f"(segments.{k}, log {logs[-1].name if logs else '?'})")
             time_s = t_seg0 + (step[sel] - begin) * seg.timestep_s
             trace_parts.append((step[sel], time_s, *(r[sel] for r in rest), np.full(int(sel.sum()), k)))
             t_seg0 += seg.steps * seg.timestep_s

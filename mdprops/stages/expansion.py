@@ -9,6 +9,8 @@ of the reference run and is the first entry of the series.
 """
 from __future__ import annotations
 
+from typing import Annotated
+
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,9 +30,9 @@ from .common import EquilibratedState, StageBase, figure, mark_done, reset_work,
 
 
 class ExpansionConfig(StageBase):
-    reference_temperature_K: float = Field(300.0, gt=0, description="T0 (paper: 300 K)")
+    reference_temperature_K: float = Field(300.0, gt=0, le=1e5, description="T0 (paper: 300 K)")
     pressure_Pa: float = Field(101325.0, description="NPT pressure (paper: 1 atm)")
-    temperatures_K: list[float] = Field([310, 320, 330, 340, 350, 360, 370, 380, 390, 400], min_length=1,
+    temperatures_K: list[Annotated[float, Field(gt=0, le=1e5)]] = Field([310, 320, 330, 340, 350, 360, 370, 380, 390, 400], min_length=1,
                                         description="target temperatures (reading: T0 + 10 ... T0 + 100 K)")
     reference_steps: int = Field(100000, ge=1, description="NPT steps at T0 before the series")
     ramp_steps: int = Field(20000, ge=0, description="T0 -> T ramp steps of each target run")
@@ -103,6 +105,10 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
         rows.append((float(T), _tail(read_thermo(Path(log), last_only=True), cfg.average_fraction)))
     target = np.array([r[0] for r in rows])
     temp = np.array([r[1]["Temp"] for r in rows])
+    from mdprops.thermo_check import check_temperature
+
+    for tgt, got in zip(target, temp):
+        check_temperature([got], float(tgt), f"{config_path}: expansion run at {tgt:g} K (averaged thermo)")
     length = np.array([r[1]["Volume"] ** (1 / 3) for r in rows]) * ANGSTROM
     lx, ly, lz = (np.array([r[1][k] for r in rows]) * ANGSTROM for k in ("Lx", "Ly", "Lz"))
     write_h5(Path(out_dir) / "data.h5", {
