@@ -112,6 +112,17 @@ def _write_manifest(out: Path, stage: str, foreign: list[str], written: list[str
                                             "foreign": foreign, "written": written})
 
 
+def _refuse_links(out: Path) -> None:
+    """No symbolic link anywhere below --out: a planted link would make a write land outside."""
+    for dirpath, dirnames, filenames in os.walk(out):
+        for name in dirnames + filenames:
+            p = Path(dirpath) / name
+            if p.is_symlink():
+                raise OutputDirError(f"{p}: is a symbolic link inside the output directory (to "
+                                     f"{os.readlink(p)}); mdsph never writes through links -- remove it or "
+                                     f"choose another --out")
+
+
 def _clean_stale(out: Path) -> None:
     """Remove temporary files and staging dirs of earlier killed runs (we hold the lock), and
     the checkpoint a run killed between its summary and its clean-up left in a finished dir."""
@@ -210,6 +221,8 @@ def run_stage(stage: str, config: Path, model, runner: Callable, *, out: Path | 
             check_writable(out_dir)
             if out_dir.is_symlink() and not out_dir.is_dir():
                 raise OutputDirError(f"{out_dir}: is a dangling symbolic link; choose another --out")
+            if out_dir.exists() and not out_dir.is_dir():
+                raise OutputDirError(f"{out_dir}: exists and is not a directory; choose another --out")
             try:
                 out_dir.mkdir(parents=True, exist_ok=True)
             except OSError as exc:
@@ -217,6 +230,7 @@ def run_stage(stage: str, config: Path, model, runner: Callable, *, out: Path | 
             if not out_dir.is_dir():
                 raise OutputDirError(f"{out_dir}: exists and is not a directory; choose another --out")
             lock = OutDirLock(out_dir).acquire()
+            _refuse_links(out_dir)
             _clean_stale(out_dir)
             prepare_out_dir(out_dir, force=force, resume=resume)
         except MdsphError as exc:

@@ -152,6 +152,10 @@ def check_writable(out: Path | str) -> None:
     p = Path(out).resolve()
     while not p.exists():
         p = p.parent
+    if not p.is_dir():
+        if p == Path(out).resolve():
+            raise OutputDirError(f"{out}: exists and is not a directory; choose another --out")
+        raise OutputDirError(f"{out}: output directory is not writable ({p} is not a directory)")
     if not os.access(p, os.W_OK | os.X_OK):
         raise OutputDirError(f"{out}: output directory is not writable ({p} is read-only)")
 

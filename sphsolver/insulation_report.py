@@ -71,12 +71,12 @@ def _check_run(cfg: InsulationReportConfig, key: str, doc: dict) -> None:
     path = run / "particles.h5"
     where = f"key '{key}' ({run})"
     try:
-        bodies = doc["config"]["bodies"]
-        if not bodies or bodies[0].get("reference_temperature") is None and key == "bare":
-            raise ArtefactError(f"{where}: its first body has no reference_temperature")
         if "mechanical" not in doc["config"].get("physics", []):
             raise ArtefactError(f"{where}: is a thermal-only run; the report needs coupled (thermal + mechanical) "
                                 f"runs of the plates")
+        bodies = doc["config"]["bodies"]
+        if not bodies or bodies[0].get("reference_temperature") is None and key == "bare":
+            raise ArtefactError(f"{where}: its first body has no reference_temperature")
         with h5py.File(path, "r") as f:
             part = f["particles/all"]
             for name in ("temperature", "thermal_strain", "thermal_stress", "material_id", "initial_position"):

@@ -15,11 +15,14 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import os
 import shutil
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
 import pytest
 
 from conftest import CONFIGS, ROOT, load_yaml, run_mdsph, write_yaml
@@ -48,10 +51,14 @@ def world(tmp_path_factory):
     done = root / "finished_run"
     r = run_mdsph("simulate", scene, "--out", done, "--quiet")
     assert r.returncode == 0, r.stderr
+    fdm = root / "fdm_run"
+    r = run_mdsph("fdm", CONFIGS / "fdm" / "aluminium_bar.yaml", "--out", fdm, "--quiet", "--set", "nodes=21",
+                  "--set", "time.dt=0.05", cwd=ROOT)
+    assert r.returncode == 0, r.stderr
     dirs = write_all(root / "md", Synthetic(seed=11))
     fit_cfg = root / "fit.yaml"
     fit_cfg.write_text(fit_config_text(dirs))
-    return {"root": root, "scene": scene, "finished": done, "md": dirs, "fit_cfg": fit_cfg}
+    yield {"root": root, "scene": scene, "finished": done, "md": dirs, "fit_cfg": fit_cfg, "fdm": fdm}
 
 
 @dataclass
@@ -88,6 +95,11 @@ class Ctx:
         self.inputs.append(p)
         return p
 
+    def watch(self, path: Path) -> Path:
+        """A file outside --out that must not be touched (nothing written outside --out)."""
+        self.inputs.append(path)
+        return path
+
     def md_cfg(self, stage_cfg: str, text_edit: Callable[[dict], None] | None = None) -> Path:
         doc = load_yaml(CONFIGS / "md" / stage_cfg)
         if text_edit:
@@ -113,6 +125,9 @@ class Case:
     fragments: list                        # strings (or callables of ctx) the message must hold
     xfail: str | None = None
     out_exists: bool = False               # the case targets an existing --out (kept unchanged)
+    code: int = 2                          # the documented exit code (README "Exit codes")
+    max_seconds: float | None = None       # refusals of hangs / runaway costs must come this fast
+    quiet: bool = True                     # the command takes --quiet
 
 
 def _set_plate(ctx, mutate):
@@ -345,6 +360,314 @@ CASES = [
 ]
 
 
+# ----------------------------------------------------------------------------- issue 13 cases
+def _bytes(ctx, name, data: bytes) -> Path:
+    p = ctx.tmp / name
+    p.write_bytes(data)
+    return p
+
+
+def _scene_text(ctx, edit) -> str:
+    import yaml
+    sc = small_plate()
+    return edit(yaml.safe_dump(sc, sort_keys=False))
+
+
+ALIAS_BOMB = "\n".join(["a: &a [x, x, x, x, x, x, x, x, x]"] +
+                       [f"{chr(98 + i)}: &{chr(98 + i)} [{', '.join(['*' + chr(97 + i)] * 9)}]" for i in range(8)]) + "\n"
+
+
+def _fifo(ctx, name="scene.yaml"):
+    p = ctx.tmp / name
+    os.mkfifo(p)
+    return p
+
+
+def _sim_raw(ctx, data: bytes):
+    return ["simulate", _bytes(ctx, "scene.yaml", data), "--out", ctx.out]
+
+
+def _sim_set(ctx, *sets):
+    argv = ["simulate", ctx.scene(), "--out", ctx.out]
+    for a in sets:
+        argv += ["--set", a]
+    return argv
+
+
+def _name_outside(ctx, value):
+    victim = ctx.tmp / "X.pvd"
+    ctx.watch(ctx.tmp)          # nothing may appear beside --out
+    return _sim_set(ctx, f"name={value}")
+
+
+def _with_nul_name(ctx):
+    text = _scene_text(ctx, lambda t: t.replace("name: plate2d_heat", 'name: "plate\\0x"', 1))
+    return _sim_raw(ctx, text.encode())
+
+
+def _card_fifo(ctx):
+    return _set_plate(ctx, with_card(_fifo(ctx, "card.json")))
+
+
+def _card_value(ctx, key, value):
+    doc = alu()
+    doc["properties"][key]["value"] = value
+    return _simulate_card(ctx, json.dumps(doc))
+
+
+def _card_duplicate(ctx):
+    text = ALU.read_text()
+    text = text.replace('"schema": "mdsph.material_card",', '"schema": "mdsph.material_card", "name": "a", "name": "b",', 1)
+    return _simulate_card(ctx, text)
+
+
+def _card_non_utf8(ctx):
+    p = ctx.tmp / "card.json"
+    p.write_bytes(ALU.read_bytes().replace(b'"name"', b'"n\xe9me"', 1))
+    ctx.inputs.append(p)
+    return ["simulate", ctx.scene(with_card(p)), "--out", ctx.out]
+
+
+def _out_is_file(ctx):
+    f = ctx.tmp / "plainfile"
+    f.write_text("user data")
+    ctx.watch(f)
+    ctx.out = f
+    return ["simulate", ctx.scene(), "--out", f]
+
+
+def _locked(ctx):
+    import fcntl
+    ctx.out.mkdir()
+    fd = os.open(ctx.out / ".mdsph.lock", os.O_RDWR | os.O_CREAT)
+    fcntl.flock(fd, fcntl.LOCK_EX)
+    ctx.world.setdefault("_fds", []).append(fd)   # held for the whole case (closed at module end)
+    return ["simulate", ctx.scene(), "--out", ctx.out]
+
+
+def _planted_link(ctx, name):
+    victim = ctx.tmp / "victim.txt"
+    victim.write_text("precious")
+    ctx.watch(victim)
+    ctx.out.mkdir()
+    (ctx.out / name).symlink_to(victim)
+    return ["simulate", ctx.scene(), "--out", ctx.out]
+
+
+def _linked_subdir(ctx, name):
+    outside = ctx.tmp / "elsewhere"
+    outside.mkdir()
+    (outside / "keep.txt").write_text("user")
+    ctx.watch(outside)
+    ctx.out.mkdir()
+    (ctx.out / name).symlink_to(outside, target_is_directory=True)
+    return ["simulate", ctx.scene(), "--out", ctx.out]
+
+
+def _study_huge(ctx):
+    p = write_yaml(ctx.tmp / "study.yaml", {
+        "name": "s", "stage": "simulate", "config": str(ctx.scene()),
+        "sweep": {"time.dt_fraction": [0.1 + i * 1e-3 for i in range(100)],
+                  "numerics.beta1": [i * 1e-3 for i in range(100)],
+                  "numerics.beta2": [i * 1e-3 for i in range(100)],
+                  "numerics.damping": [i * 1e-3 for i in range(100)]},
+        "metrics": ["results.steps"]})
+    return ["study", p, "--out", ctx.out]
+
+
+def _fdm(ctx, *sets):
+    argv = ["fdm", CONFIGS / "fdm" / "aluminium_bar.yaml", "--out", ctx.out]
+    for a in sets:
+        argv += ["--set", a]
+    return argv
+
+
+def _rewrite_h5(ctx, stage, edit):
+    """Copy an MD artefact, edit its data.h5 and record the new sha256 (a consistent artefact
+    whose *contents* are wrong)."""
+    import h5py
+    d = ctx.copy_md(stage)
+    with h5py.File(d / "data.h5", "a") as f:
+        edit(f)
+    s = d / "summary.json"
+    doc = json.loads(s.read_text())
+    for rec in doc.get("files", []):
+        if rec["path"] == "data.h5":
+            rec["sha256"] = hashlib.sha256((d / "data.h5").read_bytes()).hexdigest()
+    s.write_text(json.dumps(doc))
+    return d
+
+
+def _fit_dataset_strings(ctx):
+    def edit(f):
+        n = f["trace/density"].shape[0]
+        del f["trace/density"]
+        f.create_dataset("trace/density", data=[b"dense"] * n)
+    return ["fit", ctx.fit_cfg(equilibrate=_rewrite_h5(ctx, "equilibrate", edit)), "--out", ctx.out]
+
+
+def _fit_dataset_short(ctx):
+    def edit(f):
+        v = f["average/stress_xx"][...]
+        attrs = dict(f["average/stress_xx"].attrs)
+        del f["average/stress_xx"]
+        ds = f.create_dataset("average/stress_xx", data=v[: len(v) // 2])
+        ds.attrs.update(attrs)
+    return ["fit", ctx.fit_cfg(tensile=_rewrite_h5(ctx, "tensile", edit)), "--out", ctx.out]
+
+
+def _fit_dataset_2d(ctx):
+    def edit(f):
+        v = f["profile/z"][...]
+        attrs = dict(f["profile/z"].attrs)
+        del f["profile/z"]
+        ds = f.create_dataset("profile/z", data=np.stack([v, v], axis=1))
+        ds.attrs.update(attrs)
+    return ["fit", ctx.fit_cfg(conductivity=_rewrite_h5(ctx, "conductivity", edit)), "--out", ctx.out]
+
+
+def _report_wrong_runs(ctx):
+    fdm_dir = ctx.world["fdm"]
+    p = write_yaml(ctx.tmp / "report.yaml", {
+        "bare": str(ctx.world["finished"]), "insulated": str(ctx.world["finished"]),
+        "fdm_bare": str(fdm_dir), "fdm_insulated": str(fdm_dir)})
+    return ["insulation-report", p, "--out", ctx.out]
+
+
+def _report_simulate_as_fdm(ctx):
+    p = write_yaml(ctx.tmp / "report.yaml", {
+        "bare": str(ctx.world["finished"]), "insulated": str(ctx.world["finished"]),
+        "fdm_bare": str(ctx.world["finished"]), "fdm_insulated": str(ctx.world["finished"])})
+    return ["insulation-report", p, "--out", ctx.out]
+
+
+def _config_reference_dir(ctx):
+    ctx.out.mkdir()
+    return ["config-reference", "--out", ctx.out]
+
+
+CASES += [
+    # --- one loader: encoding, duplicates, aliases, non-regular files
+    Case("loader/non-utf8-config", lambda c: _sim_raw(c, b"name: caf\xe9\n"), ["scene.yaml", "not UTF-8", "offset"]),
+    Case("loader/utf16-config", lambda c: _sim_raw(c, "name: x\n".encode("utf-16")), ["scene.yaml", "not UTF-8"]),
+    Case("loader/duplicate-key", lambda c: _sim_raw(c, _scene_text(c, lambda t: t + "name: other\n").encode()),
+         ["scene.yaml", "duplicate key 'name'", "first at line"]),
+    Case("loader/duplicate-nested-key", lambda c: _sim_raw(c, b"name: p\ntime: {end: 1, end: 2}\n"),
+         ["scene.yaml", "duplicate key 'end'"]),
+    Case("loader/alias-bomb", lambda c: _sim_raw(c, ALIAS_BOMB.encode()), ["scene.yaml", "alias bomb"], max_seconds=5),
+    Case("loader/deep-nesting", lambda c: _sim_raw(c, ("a: " + "[" * 200 + "]" * 200 + "\n").encode()),
+         ["scene.yaml", "nested"], max_seconds=5),
+    Case("loader/config-is-a-fifo", lambda c: ["simulate", _fifo(c), "--out", c.out], ["scene.yaml", "FIFO"], max_seconds=5),
+    Case("loader/config-is-dev-zero", lambda c: ["simulate", "/dev/zero", "--out", c.out], ["/dev/zero", "device"], max_seconds=5),
+    Case("loader/config-is-a-directory", lambda c: ["simulate", c.tmp, "--out", c.out], ["is a directory"]),
+    Case("loader/set-alias-bomb", lambda c: _sim_set(c, "name=" + "[" * 300 + "]" * 300), ["nested"], max_seconds=5),
+    # --- every number finite
+    Case("finite/time-end-inf", lambda c: _sim_set(c, "time.end=.inf"), ["scene.yaml", "time.end", "inf", "finite"]),
+    Case("finite/output-time-nan", lambda c: _sim_set(c, "time.outputs=[.nan]"), ["scene.yaml", "time.outputs.0", "nan", "finite"]),
+    Case("finite/dt-inf", lambda c: _sim_set(c, "time.dt=.inf"), ["scene.yaml", "time.dt", "inf"]),
+    Case("finite/modulus-inf", lambda c: _sim_set(c, "materials.plate.youngs_modulus=.inf"),
+         ["scene.yaml", "materials.plate.youngs_modulus", "inf", "finite"]),
+    Case("finite/conductivity-inf", lambda c: _sim_set(c, "materials.plate.conductivity=.inf"),
+         ["scene.yaml", "materials.plate.conductivity", "inf"]),
+    Case("finite/expansion-nan", lambda c: _sim_set(c, "materials.plate.thermal_expansion=.nan"),
+         ["scene.yaml", "materials.plate.thermal_expansion", "nan"]),
+    Case("finite/mass-scaling-inf", lambda c: _sim_set(c, "numerics.mass_scaling=.inf"),
+         ["scene.yaml", "numerics.mass_scaling", "inf", "finite"]),
+    Case("finite/inertia-scaling-inf", lambda c: _sim_set(c, "numerics.inertia_scaling=.inf"),
+         ["scene.yaml", "numerics.inertia_scaling", "inf"]),
+    Case("finite/initial-velocity-nan", lambda c: _sim_set(c, "bodies.0.initial_velocity=[.nan, 0.0]"),
+         ["scene.yaml", "bodies.0.initial_velocity.0", "nan", "finite"]),
+    Case("finite/initial-temperature-inf", lambda c: _sim_set(c, "bodies.0.initial_temperature=.inf"),
+         ["scene.yaml", "bodies.0.initial_temperature", "inf"]),
+    Case("finite/source-power-nan", lambda c: _sim_set(c, "heat_sources=[{name: s, position: [1.0, 0.25], power: .nan}]"),
+         ["scene.yaml", "heat_sources.0.power", "nan"]),
+    Case("finite/box-inf", lambda c: _sim_set(c, "bodies.0.box.upper=[.inf, 0.5]"), ["scene.yaml", "bodies.0.box"]),
+    Case("finite/fdm-dt-nan", lambda c: _fdm(c, "time.dt=.nan"), ["aluminium_bar.yaml", "time.dt", "nan"]),
+    Case("finite/md-timestep-inf", lambda c: ["equilibrate", c.md_cfg("equilibrate_smoke.yaml"), "--out", c.out,
+                                              "--set", "segments.0.timestep_s=.inf"],
+         ["equilibrate_smoke.yaml", "segments.0.timestep_s", "inf"]),
+    Case("finite/md-temperature-1e9", lambda c: ["equilibrate", c.md_cfg("equilibrate_smoke.yaml"), "--out", c.out,
+                                                 "--set", "segments.0.temperature_K=1e9"],
+         ["equilibrate_smoke.yaml", "segments.0", "1e+09 K is outside"]),
+    Case("finite/tensile-temperature-1e9", lambda c: ["tensile", c.md_cfg("tensile_smoke.yaml"), "--out", c.out,
+                                                      "--set", "temperature_K=1e9"],
+         ["tensile_smoke.yaml", "temperature_K", "less than or equal"]),
+    # --- strict types: a YAML boolean is not a number
+    Case("types/bool-as-dx", lambda c: _sim_set(c, "resolution.dx=true"), ["scene.yaml", "resolution.dx", "True", "YAML boolean"]),
+    Case("types/bool-in-outputs", lambda c: _sim_set(c, "time.outputs=[10.0, true]"), ["scene.yaml", "time.outputs", "YAML boolean"]),
+    Case("types/bool-as-density", lambda c: _sim_set(c, "materials.plate.density=true"),
+         ["scene.yaml", "materials.plate.density", "YAML boolean"]),
+    Case("types/bool-as-fdm-nodes", lambda c: _fdm(c, "nodes=true"), ["aluminium_bar.yaml", "nodes", "YAML boolean"]),
+    Case("types/bool-as-study-workers", lambda c: ["study", write_yaml(c.tmp / "study.yaml", {
+        "name": "s", "stage": "simulate", "config": str(c.scene()), "workers": True,
+        "sweep": {"time.dt_fraction": [0.5]}, "metrics": ["results.steps"]}), "--out", c.out],
+         ["study.yaml", "workers", "YAML boolean"]),
+    # --- material cards
+    Case("card/bool-value", lambda c: _card_value(c, "density", True), ["card.json", "'density'", "boolean"]),
+    Case("card/string-value", lambda c: _card_value(c, "conductivity", "237"), ["card.json", "'conductivity'", "non-numeric"]),
+    Case("card/infinite-modulus", lambda c: _card_value(c, "youngs_modulus", float("inf")),
+         ["card.json", "'youngs_modulus'", "inf", "finite"]),
+    Case("card/duplicate-key", _card_duplicate, ["card.json", "duplicate key 'name'"]),
+    Case("card/non-utf8", _card_non_utf8, ["card.json", "not UTF-8"]),
+    Case("card/fifo", _card_fifo, ["materials.plate.card", "card.json", "FIFO"], max_seconds=5),
+    Case("card/dev-zero", lambda c: _set_plate(c, with_card(Path("/dev/zero"))), ["materials.plate.card", "/dev/zero", "device"],
+         max_seconds=5),
+    Case("card/directory", lambda c: _set_plate(c, with_card(c.tmp)), ["materials.plate.card", "artefact not found"]),
+    # --- names that become file / HDF5 names
+    Case("names/scene-name-traversal", lambda c: _name_outside(c, "../../X"), ["scene.yaml", "key 'name'", "not a usable name"]),
+    Case("names/scene-name-absolute", lambda c: _name_outside(c, str(c.tmp / "abs")), ["scene.yaml", "key 'name'", "not a usable name"]),
+    Case("names/scene-name-nul", _with_nul_name, ["scene.yaml", "key 'name'", "not a usable name"]),
+    Case("names/scene-name-long", lambda c: _sim_set(c, "name=" + "n" * 300), ["scene.yaml", "key 'name'", "not a usable name"]),
+    Case("names/scene-name-empty", lambda c: _sim_set(c, "name=''"), ["scene.yaml", "key 'name'"]),
+    Case("names/probe-slash", lambda c: _sim_set(c, "probes.0.name=a/b"), ["scene.yaml", "probes.0.name", "'a/b'", "not a usable name"]),
+    Case("names/probe-dotdot", lambda c: _sim_set(c, "probes.0.name=.."), ["scene.yaml", "probes.0.name", "not a usable name"]),
+    Case("names/probe-long", lambda c: _sim_set(c, "probes.0.name=" + "p" * 5000), ["scene.yaml", "probes.0.name"]),
+    Case("names/plot-field-slash", lambda c: _sim_set(c, "analysis.plot_fields=[../x]"),
+         ["scene.yaml", "analysis.plot_fields.0", "not a usable name"]),
+    Case("names/study-plot-name", lambda c: ["study", write_yaml(c.tmp / "study.yaml", {
+        "name": "s", "stage": "simulate", "config": str(c.scene()), "sweep": {"time.dt_fraction": [0.5]},
+        "metrics": ["results.steps"], "plots": [{"x": "time.dt_fraction", "y": "results.steps", "name": "../../p"}]}),
+        "--out", c.out], ["study.yaml", "plots.0.name", "not a usable name"]),
+    # --- the output directory
+    Case("out/empty-string", lambda c: ["simulate", c.scene(), "--out", ""], ["--out ''", "empty"]),
+    Case("out/empty-string-equals", lambda c: ["simulate", c.scene(), "--out="], ["--out ''", "empty"]),
+    Case("out/is-a-file", _out_is_file, ["plainfile", "not a directory"], out_exists=True),
+    Case("out/locked-by-another-run", _locked, ["another mdsph run", "out"], out_exists=True, code=6, max_seconds=10),
+    Case("out/planted-partial-link", lambda c: _planted_link(c, ".particles.h5.partial"),
+         ["symbolic link", ".particles.h5.partial"], out_exists=True),
+    Case("out/planted-summary-link", lambda c: _planted_link(c, "summary.json"), ["symbolic link", "summary.json"],
+         out_exists=True),
+    Case("out/vtu-dir-is-a-link", lambda c: _linked_subdir(c, "vtu"), ["symbolic link", "vtu"], out_exists=True),
+    Case("out/plots-dir-is-a-link", lambda c: _linked_subdir(c, "plots"), ["symbolic link", "plots"], out_exists=True),
+    # --- up-front cost guards (exit 5, within seconds, the estimate in the message)
+    Case("cost/1e8-particles", lambda c: _sim_set(c, "resolution={dx: 1.0e-4, h_over_dx: 1.8}"),
+         ["scene.yaml", "1e+08 particles", "limits.max_particles"], code=5, max_seconds=5),
+    Case("cost/1e12-particles", lambda c: _sim_set(c, "resolution={dx: 1.0e-6, h_over_dx: 1.8}"),
+         ["scene.yaml", "1e+12 particles", "limits.max_particles"], code=5, max_seconds=5),
+    Case("cost/2e13-steps", lambda c: _sim_set(c, "time.dt=1e-12"), ["scene.yaml", "time.dt", "2e+13 steps", "limits.max_steps"],
+         code=5, max_seconds=5),
+    Case("cost/memory", lambda c: _sim_set(c, "limits.max_memory_bytes=1000"), ["scene.yaml", "memory", "limits.max_memory_bytes"],
+         code=5),
+    Case("cost/output-size", lambda c: _sim_set(c, "limits.max_output_bytes=1000"),
+         ["scene.yaml", "output", "limits.max_output_bytes"], code=5),
+    Case("cost/particle-steps", lambda c: _sim_set(c, "limits.max_particle_steps=10"),
+         ["scene.yaml", "particle-steps", "limits.max_particle_steps"], code=5),
+    Case("cost/study-1e8-points", _study_huge, ["study.yaml", "sweep", "1e+08 points", "max_points"], code=5, max_seconds=5),
+    Case("cost/fdm-1e9-nodes", lambda c: _fdm(c, "nodes=1000000000"), ["aluminium_bar.yaml", "nodes", "1e+09", "limits.max_nodes"],
+         code=5, max_seconds=5),
+    Case("cost/fdm-steps", lambda c: _fdm(c, "time.dt=1e-12"), ["aluminium_bar.yaml", "time.dt", "steps", "limits.max_steps"],
+         code=5, max_seconds=5),
+    # --- artefacts with wrong contents
+    Case("fit/dataset-wrong-type", _fit_dataset_strings, ["equilibrate", "data.h5", "trace/density", "expected numbers"]),
+    Case("fit/datasets-differ-in-length", _fit_dataset_short, ["tensile", "data.h5", "average", "differ in length"]),
+    Case("fit/dataset-2d", _fit_dataset_2d, ["conductivity", "data.h5", "profile/z", "1-D"]),
+    Case("report/thermal-only-runs", _report_wrong_runs, ["key 'bare'", "finished_run", "thermal-only"]),
+    Case("report/simulate-as-fdm", _report_simulate_as_fdm, ["finished_run/summary.json", "mdsph.simulate", "mdsph.fdm"]),
+    Case("config-reference/out-is-a-directory", _config_reference_dir, ["is a directory", "config-reference"],
+         out_exists=True, quiet=False),
+]
+
+
 def _raw(ctx, name, text) -> Path:
     p = ctx.tmp / name
     p.write_text(text)
@@ -368,6 +691,11 @@ def _snapshot(paths) -> dict:
     return snap
 
 
+def _listing(root: Path) -> list[str]:
+    """Every path under ``root`` except inside ``out`` (files written beside --out show up)."""
+    return sorted(str(p) for p in Path(root).rglob("*") if "out" not in p.relative_to(root).parts[:1])
+
+
 def _params():
     out = []
     for case in CASES:
@@ -377,7 +705,7 @@ def _params():
 
 
 def test_catalogue_has_the_issue_floor():
-    assert len([c for c in CASES if not c.xfail]) >= 25
+    assert len([c for c in CASES if not c.xfail]) >= 100
     stages = {c.id.split("/")[0] for c in CASES}
     assert {"simulate", "card", "fit", "equilibrate", "tensile", "bulk", "conductivity", "expansion", "study"} <= stages
 
@@ -388,9 +716,20 @@ def test_bad_input(case: Case, world, tmp_path):
     argv = case.build(ctx)
     watched = list(ctx.inputs) + [world["finished"]]
     before = _snapshot(watched)
-    r = run_mdsph(*argv, "--quiet", cwd=ROOT, timeout=300)
+    outside = _listing(tmp_path)
+    t0 = time.monotonic()
+    try:
+        r = run_mdsph(*argv, *(["--quiet"] if case.quiet else []), cwd=ROOT, timeout=300)
+    finally:
+        for fd in world.pop("_fds", []):
+            os.close(fd)
+    took = time.monotonic() - t0
     text = " ".join((r.stderr + r.stdout).split())
     assert r.returncode != 0, text
+    assert r.returncode == case.code, (r.returncode, text)
+    if case.max_seconds is not None:
+        assert took < case.max_seconds, f"took {took:.1f} s (a refusal must come within {case.max_seconds} s)"
+    assert _listing(tmp_path) == outside, "something was written outside --out"
     assert "Traceback" not in text and "Error:" not in text.replace("error:", ""), text
     assert text.count("error:") == 1, text
     for frag in case.fragments:
