@@ -44,7 +44,8 @@ INTERNAL = (LOCK_NAME, MANIFEST_NAME)
 #: temporary files of mdsph.artefacts.atomic_path (tempfile.mkstemp: ".<name>.<8 chars>.tmp")
 _TMP_RE = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")
 _IO_ERRNOS = {errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EIO, errno.EROFS}
-_IO_TEXT = ("No space left", "File too large", "errno = 28", "errno = 27", "Disk quota", "file write failed")
+_IO_TEXT = ("No space left", "File too large", "errno = 28", "errno = 27", "Disk quota", "write failed",
+            "File write failed", "Can't write data", "file write failed")
 
 
 def default_out(stage: str, config: Path) -> Path:
@@ -195,6 +196,21 @@ def _io_message(exc: BaseException, out_dir: Path) -> str:
             f"previous state is kept (a resumable run resumes when the same command is re-run)")
 
 
+def _quiet_hdf5_teardown() -> None:
+    """After a failed write h5py reports 'Exception ignored in ObjectID.__dealloc__' for every
+    object it frees; those are consequences of the I/O error the stage reports in one message."""
+    import sys
+
+    default = sys.unraisablehook
+
+    def hook(u):
+        if isinstance(u.exc_value, (RuntimeError, OSError)) and any(t in str(u.exc_value) for t in _IO_TEXT):
+            return
+        default(u)
+
+    sys.unraisablehook = hook
+
+
 # ---------------------------------------------------------------------------- the stage
 def run_stage(stage: str, config: Path, model, runner: Callable, *, out: Path | None,
               overrides: list[str], quiet: bool, force: bool, resume: bool = False) -> dict:
@@ -209,6 +225,7 @@ def run_stage(stage: str, config: Path, model, runner: Callable, *, out: Path | 
     created = not out_dir.exists()
     lock = None
     old_handlers = {}
+    _quiet_hdf5_teardown()
     try:
         old_handlers[signal.SIGTERM] = signal.signal(signal.SIGTERM, _on_sigterm)
         if hasattr(signal, "SIGXFSZ"):
@@ -259,8 +276,13 @@ def _run_locked(stage, config, runner, cfg, resolved, out_dir: Path, created, qu
     old_manifest = read_manifest(out_dir)
     finished = (out_dir / SUMMARY_NAME).exists()
     if old_manifest is not None:
-        foreign = [f for f in old_manifest.get("foreign", []) if (out_dir / f).exists()]
         old_written = old_manifest.get("written") or []
+        known = set(old_written)
+        if old_manifest.get("written") is None:       # an unfinished run: its files are its own
+            known = set()
+        foreign = sorted({f for f in old_manifest.get("foreign", []) if (out_dir / f).exists()} |
+                         ({f for f in _listing(out_dir) if f not in known} if old_manifest.get("written") is not None
+                          else set()))
     else:
         old_written = _legacy_written(out_dir) if finished else []
         foreign = [f for f in _listing(out_dir) if f not in old_written]
@@ -312,7 +334,14 @@ def _run_locked(stage, config, runner, cfg, resolved, out_dir: Path, created, qu
         _cleanup(staging, False, out_dir)
         if _io_error(exc):
             err = OutputWriteError(_io_message(exc, out_dir))
-            fail(str(err), err.exit_code)
+            console.print(f"[bold red]error:[/] {err}", markup=True, highlight=False, soft_wrap=True)
+            # HDF5 cannot be torn down cleanly after a failed write (it may crash at exit while
+            # flushing): leave now; the kernel releases the lock, the staging dir is gone already
+            import sys
+
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(err.exit_code)
         if os.environ.get("MDSPH_DEBUG"):
             raise
         fail(f"internal error in stage '{stage}' ({type(exc).__name__}: {exc}); this is a bug, please report "

@@ -298,3 +298,31 @@ class OutDirLock:
 
     def __exit__(self, *exc):
         self.release()
+
+
+#: room kept free beyond a write's own size (HDF5 metadata, chunk index, a temporary copy)
+ROOM_MARGIN_BYTES = 256 * 1024
+
+
+def ensure_room(path: Path | str, need_bytes: float, file_size: float = 0.0) -> None:
+    """Raise OutputWriteError (exit 4) *before* a write that would hit the file-size limit
+    (``ulimit -f``) or fill the disk: HDF5 cannot recover cleanly from a failed write, so the
+    trajectory and checkpoint writers ask first. ``file_size``: the file's current size."""
+    import resource
+
+    from .errors import OutputWriteError
+
+    path = Path(path)
+    need = float(need_bytes) + ROOM_MARGIN_BYTES
+    soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
+    if soft != resource.RLIM_INFINITY and file_size + need > soft:
+        raise OutputWriteError(f"{path}: writing about {need_bytes:.3g} more bytes (file now {file_size:.3g} bytes) "
+                               f"would pass the file-size limit of {soft} bytes (ulimit -f)")
+    try:
+        st = os.statvfs(path.parent if not path.is_dir() else path)
+    except OSError:
+        return
+    free = st.f_bavail * st.f_frsize
+    if need * 2 > free:
+        raise OutputWriteError(f"{path}: the disk is full or nearly so ({free} bytes free, about {need:.3g} "
+                               f"needed for the next write)")

@@ -19,7 +19,7 @@ import numpy as np
 
 from mdsph.artefacts import SCHEMA_VERSIONS, atomic_path
 from mdsph.errors import ArtefactError
-from mdsph.safeio import safe_subpath
+from mdsph.safeio import ensure_room, safe_subpath
 
 NAME = "checkpoint.h5"
 
@@ -43,6 +43,7 @@ def save(out_dir: Path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
     path = safe_subpath(out_dir, NAME)
     arrays = {k: np.asarray(v) for k, v in arrays.items()}
     meta = {**meta, "state_sha256": arrays_digest(meta, arrays)}
+    ensure_room(path, sum(a.nbytes for a in arrays.values()))
     with atomic_path(path) as tmp:
         with h5py.File(tmp, "w") as f:
             f.attrs["schema"] = "mdsph.checkpoint"

@@ -52,7 +52,7 @@ def _fmt_bytes(b: float) -> str:
     return f"{b:.3g} PB"  # pragma: no cover
 
 
-def check_size(scene, scene_path=None) -> dict:
+def check_size(scene, scene_path=None, out_dir=None) -> dict:
     """Particles, memory and output size from the config; refused above ``scene.limits``."""
     lim = scene.limits
     n = estimate_particles(scene)
@@ -78,7 +78,32 @@ def check_size(scene, scene_path=None) -> dict:
                          f"{_fmt_bytes(out_bytes)} of output, above limits.max_output_bytes = "
                          f"{_fmt_bytes(lim.max_output_bytes)}; write fewer frames (time.outputs, output_vtu: "
                          f"false) or raise it with --set limits.max_output_bytes={out_bytes:.3g}")
+    check_room(w, out_dir, frames * n * values * 8, out_bytes)
     return {"particles": n, "memory_bytes": mem, "output_bytes": out_bytes}
+
+
+def check_room(w: str, out_dir, largest_file: float, total: float) -> None:
+    """Refuse up front (exit 4) when the file-size limit (ulimit -f) is below the estimated
+    trajectory size or the free disk space below the estimated output; a failure the estimate
+    misses is still caught when the write fails (exit 4, previous state kept)."""
+    import os
+    import resource
+
+    from mdsph.errors import OutputWriteError
+
+    soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
+    if soft != resource.RLIM_INFINITY and largest_file > soft:
+        raise OutputWriteError(f"{w}the trajectory (particles.h5) will be about {_fmt_bytes(largest_file)}, above "
+                               f"the file-size limit of {_fmt_bytes(soft)} (ulimit -f); nothing was written")
+    if out_dir is not None:
+        try:
+            st = os.statvfs(out_dir)
+        except OSError:
+            return
+        free = st.f_bavail * st.f_frsize
+        if total > free:
+            raise OutputWriteError(f"{w}the outputs will need about {_fmt_bytes(total)}, more than the "
+                                   f"{_fmt_bytes(free)} free on the disk of {out_dir}; nothing was written")
 
 
 def check_steps(scene, dt: float, n_particles: int, what: str, scene_path=None) -> int:

@@ -24,7 +24,7 @@ import numpy as np
 
 from mdsph import __version__
 from mdsph.artefacts import atomic_path, atomic_write_text
-from mdsph.safeio import ensure_subdir, safe_subpath
+from mdsph.safeio import ensure_room, ensure_subdir, safe_subpath
 
 
 class ResumeMismatch(Exception):
@@ -123,6 +123,8 @@ class H5MDWriter:
         g["value"][k] = value
 
     def write_frame(self, step: int, time: float, fields: dict[str, np.ndarray]):
+        need = sum(np.asarray(a).nbytes for a in fields.values())
+        ensure_room(self.tmp, 2 * need, os.path.getsize(self.tmp))
         part = self.f["particles/all"]
         for name, arr in fields.items():
             arr = np.asarray(arr)
@@ -153,6 +155,7 @@ class H5MDWriter:
         elif publish:
             # a canonical copy (every dataset written whole, in name order): an appended-to,
             # truncated and resumed file and an uninterrupted one become the same bytes
+            ensure_room(self.path, os.path.getsize(self.tmp))
             with atomic_path(self.path) as tmp:
                 canonical_copy(self.tmp, tmp)
             self.tmp.unlink()

@@ -54,7 +54,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     t_wall0 = _time.perf_counter()
     out_dir = Path(out_dir)
     threads = set_threads(scene.numerics.threads)
-    check_size(scene, scene_path)
+    check_size(scene, scene_path, out_dir)
     if scene.time.dt != "auto":
         check_steps(scene, float(scene.time.dt), estimate_particles(scene), "the given", scene_path)
     ps = build_particles(scene, scene_path)
