@@ -173,6 +173,9 @@ def test_md_thermo_check():
         check_temperature([300.0, 3e4, 5e4, 6e4], 300.0, "run.log")
     with pytest.raises(InstabilityError, match="nan"):
         check_temperature([300.0, float("nan")], 300.0, "run.log")
+    assert check_temperature([287.0] * 6, 500.0, "smoke", smoke=True) == 287.0     # a 100-step smoke run
+    with pytest.raises(InstabilityError, match="off the requested"):
+        check_temperature([1e9] * 6, 500.0, "smoke", smoke=True)
     with pytest.raises(InstabilityError, match="no thermo"):
         check_temperature([], 300.0, "run.log")
 

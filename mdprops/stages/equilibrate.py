@@ -193,7 +193,7 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
                 from mdprops.thermo_check import check_temperature
 
                 check_temperature(rest[0][sel], seg.temps()[1], f"{config_path}: segment '{seg.name}' "
-                                  f"(segments.{k}, log {logs[-1].name if logs else '?'})")
+                                  f"(segments.{k}, log {logs[-1].name if logs else '?'})", smoke=cfg.smoke)
             time_s = t_seg0 + (step[sel] - begin) * seg.timestep_s
             trace_parts.append((step[sel], time_s, *(r[sel] for r in rest), np.full(int(sel.sum()), k)))
             t_seg0 += seg.steps * seg.timestep_s

@@ -108,7 +108,8 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
     from mdprops.thermo_check import check_temperature
 
     for tgt, got in zip(target, temp):
-        check_temperature([got], float(tgt), f"{config_path}: expansion run at {tgt:g} K (averaged thermo)")
+        check_temperature([got], float(tgt), f"{config_path}: expansion run at {tgt:g} K (averaged thermo)",
+                          smoke=cfg.smoke or state.smoke)
     length = np.array([r[1]["Volume"] ** (1 / 3) for r in rows]) * ANGSTROM
     lx, ly, lz = (np.array([r[1][k] for r in rows]) * ANGSTROM for k in ("Lx", "Ly", "Lz"))
     write_h5(Path(out_dir) / "data.h5", {
