@@ -30,7 +30,7 @@ class FakeLammps:
         self.scripts.append(script)
         (workdir / f"{name}.in").write_text(script)
         step, cols, every, out = 0, ["Step"], 100, []
-        erate, dt = 0.0, 1.0
+        erate, dt, temp = 0.0, 1.0, 300.0
         for line in script.splitlines():
             w = line.split()
             if not w:
@@ -47,10 +47,12 @@ class FakeLammps:
                 dt = float(w[1])
             elif w[0] == "fix" and w[3] == "deform":
                 erate = float(w[7])
+            elif w[0] == "fix" and len(w) > 6 and w[3] in ("nvt", "npt") and w[4] == "temp":
+                temp = float(w[6])        # thermostatted: the thermo reaches the target (MD thermo check)
             elif w[0] in ("run", "minimize"):
                 n = int(w[1]) if w[0] == "run" else 10
                 end = n if "upto" in w else step + n
-                out.append(self._block(cols, step, end, every, erate * dt))
+                out.append(self._block(cols, step, end, every, erate * dt, temp))
                 step = end
             elif w[0] == "write_restart":
                 (workdir / w[1]).parent.mkdir(parents=True, exist_ok=True)
@@ -78,11 +80,11 @@ class FakeLammps:
         return workdir / f"{name}.log"
 
     @staticmethod
-    def _block(cols, begin, end, every, erate):  # erate per step
+    def _block(cols, begin, end, every, erate, temp=300.0):  # erate per step
         rows = sorted({begin, end, begin + (end - begin) // 2 // every * every})
         text = "   " + " ".join(cols) + "\n"
         for s in rows:
-            vals = {"Step": s, "Temp": 300.0, "Press": 1.0 - 1e4 * erate * s, "Density": 1.36,
+            vals = {"Step": s, "Temp": temp, "Press": 1.0 - 1e4 * erate * s, "Density": 1.36,
                     "Lx": L_BOX * (1 + erate * (s - begin)), "Ly": L_BOX, "Lz": L_BOX, "Pxx": -5e5 * erate * s,
                     "Pyy": 1.0, "Pzz": 1.0, "PotEng": -1e6, "TotEng": -9e5, "f_mp": 1e-3 * s}
             vals["Volume"] = vals["Lx"] * L_BOX * L_BOX
