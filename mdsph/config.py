@@ -295,7 +295,9 @@ def _type_name(annotation) -> str:
     text = getattr(annotation, "__name__", None) if typing.get_origin(annotation) is None else None
     if text:
         return text
-    return str(annotation).replace("typing.", "")
+    text = str(annotation).replace("typing.", "")
+    # validators render with their memory address: keep only the function name (stable docs)
+    return re.sub(r"<function (\w+) at 0x[0-9a-fA-F]+>", r"\1", text)
 
 
 def describe_model(model: type[BaseModel], prefix: str = "", seen: set | None = None) -> list[str]:

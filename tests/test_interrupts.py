@@ -187,3 +187,27 @@ def test_tampered_checkpoint_is_detected(reference, tmp_path):
     r = subprocess.run(_cmd(cfg, out), capture_output=True, text=True, cwd=ROOT)
     text = r.stdout + r.stderr
     assert r.returncode == 2 and "checkpoint.h5" in text and "modified" in text and "Traceback" not in text
+
+
+def test_sigterm_mid_run_of_a_coupled_scene(tmp_path):
+    """The coupled (TMC-SPH) driver shares the resume and publish path: SIGTERM, then the same
+    command, gives the uninterrupted run's bytes."""
+    sc = load_yaml(CONFIGS / "sph" / "plate2d_thermal_deformation.yaml")
+    sc["resolution"] = {"dx": 0.02, "h_over_dx": 1.8}
+    sc["time"] = {**sc["time"], "end": 1.0, "outputs": [0.25, 0.5]}
+    sc["checkpoint_interval_s"] = 0.0
+    sc["numerics"] = {**sc.get("numerics", {}), "chunk_steps": 5}
+    sc["output_vtu"] = False
+    sc["analysis"] = {**sc.get("analysis", {}), "field_snapshots": False}
+    cfg = write_yaml(tmp_path / "coupled.yaml", sc)
+    ref = tmp_path / "ref"
+    r = subprocess.run(_cmd(cfg, ref), capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "run"
+    rc, err = _interrupt_mid_run(cfg, out, signal.SIGTERM, t_kill=0.4)
+    assert rc == 143, err
+    r = subprocess.run(_cmd(cfg, out), capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert read_summary(out)["results"]["resumed_from_s"] >= 0.4
+    assert _tree(out) == _tree(ref)
+    _no_leftovers(out)
