@@ -193,3 +193,42 @@ def test_identical_configs_give_identical_stability_limits():
         ps = build_particles(scene, str(path))
         limits.add(build_thermal_operator(ps, [], "corrected").stability_limit())
     assert len(limits) == 1 and next(iter(limits))[1] == "eigenvalue"
+
+
+FAKE_DISK = '''
+import os
+_free = os.environ.get("MDSPH_FAKE_FREE_BYTES")
+if _free:
+    _real = os.statvfs
+
+    class _R:
+        def __init__(self, r):
+            self._r = r
+            self.f_frsize = 1
+            self.f_bavail = int(_free)
+
+        def __getattr__(self, k):
+            return getattr(self._r, k)
+
+    os.statvfs = lambda p: _R(_real(p))
+'''
+
+
+def test_full_disk_keeps_the_previous_run(finished, tmp_path):
+    """A disk with 100 kB free (os.statvfs faked by a sitecustomize): refused with one message,
+    exit 4, before anything is written; the finished run is unchanged."""
+    cfg, out = finished
+    inject = tmp_path / "inject"
+    inject.mkdir()
+    (inject / "sitecustomize.py").write_text(FAKE_DISK)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(inject), os.environ.get("PYTHONPATH", "")]),
+           "MDSPH_FAKE_FREE_BYTES": "100000"}
+    before = _tree(out)
+    r = subprocess.run([str(MDSPH), "simulate", str(cfg), "--out", str(out), "--quiet", "--force"],
+                       capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
+    text = r.stdout + r.stderr
+    assert r.returncode == 4, text
+    assert "free on the disk" in text and "Traceback" not in text and text.count("error:") == 1
+    after = _tree(out)
+    after.pop(".mdsph.lock", None), before.pop(".mdsph.lock", None)
+    assert after == before
