@@ -31,9 +31,11 @@ import typer
 
 from mdsph.artefacts import SUMMARY_NAME, atomic_write_json, check_writable, prepare_out_dir, write_summary
 from mdsph.config import load_config
-from mdsph.errors import InstabilityError, MdsphError, OutputDirError, OutputWriteError
+from mdsph.errors import InstabilityError, MdsphError, OutputDirError, OutputWriteError, as_interrupt
 from mdsph.progress import console
 from mdsph.safeio import LOCK_NAME, OutDirLock, check_out_arg
+from mdsph.signals import Terminated
+from mdsph import signals as _signals
 
 MANIFEST_NAME = ".mdsph-manifest.json"
 STAGING_PREFIX = ".mdsph-staging-"
@@ -57,12 +59,6 @@ def fail(msg: str, code: int = 2):
     raise typer.Exit(code)
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised in the main thread so the run unwinds like Ctrl-C (exit 143)."""
-
-
-def _on_sigterm(signum, frame):
-    raise Terminated()
 
 
 # ---------------------------------------------------------------------------- manifest
@@ -226,8 +222,8 @@ def run_stage(stage: str, config: Path, model, runner: Callable, *, out: Path | 
     lock = None
     old_handlers = {}
     _quiet_hdf5_teardown()
+    sig_handlers = _signals.install()
     try:
-        old_handlers[signal.SIGTERM] = signal.signal(signal.SIGTERM, _on_sigterm)
         if hasattr(signal, "SIGXFSZ"):
             old_handlers[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     except ValueError:  # pragma: no cover - not the main thread (in-process callers)
@@ -265,6 +261,7 @@ def run_stage(stage: str, config: Path, model, runner: Callable, *, out: Path | 
             lock.release()
             if created and out_dir.is_dir() and not _listing(out_dir) and not (out_dir / SUMMARY_NAME).exists():
                 shutil.rmtree(out_dir, ignore_errors=True)
+        _signals.restore(sig_handlers)
         for sig, h in old_handlers.items():
             try:
                 signal.signal(sig, h)
@@ -332,6 +329,11 @@ def _run_locked(stage, config, runner, cfg, resolved, out_dir: Path, created, qu
         raise
     except Exception as exc:
         _cleanup(staging, False, out_dir)
+        ki = as_interrupt(exc)
+        if ki is not None:                  # a signal that landed inside compiled code
+            term = isinstance(ki, Terminated)
+            console.print(f"[yellow]{'terminated' if term else 'interrupted'}[/]: re-run the same command to resume")
+            raise typer.Exit(143 if term else 130)
         if _io_error(exc):
             err = OutputWriteError(_io_message(exc, out_dir))
             console.print(f"[bold red]error:[/] {err}", markup=True, highlight=False, soft_wrap=True)

@@ -60,3 +60,18 @@ EXIT_CODES = {
     130: "interrupted by SIGINT (Ctrl-C); re-run the same command to resume",
     143: "terminated by SIGTERM; re-run the same command to resume",
 }
+
+
+def as_interrupt(exc: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt (SIGINT) or Terminated (SIGTERM) behind ``exc``: a signal whose
+    handler raised while a compiled (numba) function was returning surfaces as
+    ``SystemError: ... returned a result with an exception set`` with the interrupt as cause."""
+    seen = 0
+    while exc is not None and seen < 6:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        if not isinstance(exc, SystemError) and seen > 0:
+            return None
+        exc = exc.__cause__ or exc.__context__
+        seen += 1
+    return None

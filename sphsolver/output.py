@@ -180,8 +180,16 @@ def canonical_copy(src: Path, dst: Path) -> None:
                     kw.update(chunks=obj.chunks, maxshape=obj.maxshape)
                 if obj.compression is not None:
                     kw.update(compression=obj.compression, compression_opts=obj.compression_opts)
-                data = obj[()]
-                ds = b.create_dataset(name, data=data, dtype=obj.dtype, **kw)
+                if obj.chunks is not None and obj.compression is not None and obj.size > 0 \
+                        and hasattr(obj.id, "get_chunk_info"):
+                    # compressed chunks are copied as stored bytes (no recompression: ~free)
+                    ds = b.create_dataset(name, shape=obj.shape, dtype=obj.dtype, **kw)
+                    for i in range(obj.id.get_num_chunks()):
+                        info = obj.id.get_chunk_info(i)
+                        mask, raw = obj.id.read_direct_chunk(info.chunk_offset)
+                        ds.id.write_direct_chunk(info.chunk_offset, raw, mask)
+                else:
+                    ds = b.create_dataset(name, data=obj[()], dtype=obj.dtype, **kw)
                 attrs(obj, ds)
 
     with h5py.File(src, "r") as fa, h5py.File(dst, "w", track_order=False) as fb:

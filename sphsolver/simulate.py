@@ -14,7 +14,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from mdsph.errors import ArtefactError, StabilityLimitError
+from mdsph.errors import ArtefactError, StabilityLimitError, as_interrupt
+from mdsph import signals
 from mdsph.progress import info, progress_bar
 from mdsph.safeio import ensure_subdir
 
@@ -251,7 +252,8 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     startup = _seconds_since_process_start()
     ok = interrupted = False
     try:
-        with progress_bar(f"simulate {scene.name}", total=float(scene.time.end), quiet=quiet) as bar:
+        with signals.deferred(), \
+                progress_bar(f"simulate {scene.name}", total=float(scene.time.end), quiet=quiet) as bar:
             if tc.integrator == "explicit":
                 stats = _explicit_with_checkpoints(op, ps, times, dt_max, run, on_output, (bounds, src_rate),
                                                    scene.numerics.chunk_steps, bar)
@@ -259,12 +261,16 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
             else:
                 stats = run_implicit(op, ps.T_init.copy(), times, scheme=tc.implicit_scheme, dt=dt_max,
                                      steps_per_output=tc.implicit_steps_per_output, on_output=on_output,
-                                     x=ps.x, bounds=None if scene.heat_sources else bounds, on_progress=lambda t: bar.update(completed=t))
+                                     x=ps.x, bounds=None if scene.heat_sources else bounds,
+                                     on_progress=lambda t: (bar.update(completed=t), signals.check()))
                 T = stats.pop("T")
         ok = True
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as exc:
+        ki = as_interrupt(exc)
+        if ki is None:
+            raise
         interrupted = True
-        raise
+        raise ki from None
     finally:
         # keep what was written (last good outputs) even when the run went unstable
         run.close(ok, interrupted)
@@ -350,6 +356,7 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
                 steps_here += m
                 check_state(T, step, t_prev + done * dt, ps.x, _band(bounds, t_prev + done * dt))
                 bar.update(completed=t_prev + done * dt)
+                signals.check()              # a SIGINT/SIGTERM is raised here, between chunks
                 if done < nsteps:
                     run.checkpoint({"t": t_prev + done * dt, "interval": k, "done": done, "step": step},
                                    {"T": T})

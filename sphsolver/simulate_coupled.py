@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mdsph.errors import as_interrupt
+from mdsph import signals
 from mdsph.progress import info, progress_bar
 from mdsph.safeio import ensure_subdir
 
@@ -92,16 +94,20 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     startup = _seconds_since_process_start()
     ok = interrupted = False
     try:
-        with progress_bar(f"simulate {scene.name} (TMC-SPH)", total=float(scene.time.end), quiet=quiet) as bar:
+        with signals.deferred(), \
+                progress_bar(f"simulate {scene.name} (TMC-SPH)", total=float(scene.time.end), quiet=quiet) as bar:
             stats = run_coupled(runner, st, times, dt_user, scene.numerics.cfl, scene.time.force_dt, on_output,
-                                on_progress=lambda t: bar.update(completed=t), chunk=scene.numerics.chunk_steps,
+                                on_progress=lambda t: (bar.update(completed=t), signals.check()), chunk=scene.numerics.chunk_steps,
                                 where=str(scene_path), resume=run.state,
                                 on_checkpoint=lambda meta, arrays, force: run.checkpoint(meta, arrays, force),
                                 frames_written=len(run.frame_times))
         ok = True
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as exc:
+        ki = as_interrupt(exc)
+        if ki is None:
+            raise
         interrupted = True
-        raise
+        raise ki from None
     finally:
         run.close(ok, interrupted)
     t_int = _time.perf_counter() - t_int0
