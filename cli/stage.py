@@ -198,12 +198,15 @@ def _quiet_hdf5_teardown() -> None:
     import sys
 
     default = sys.unraisablehook
+    if getattr(default, "_mdsph", False):        # installed already (in-process callers)
+        return
 
     def hook(u):
         if isinstance(u.exc_value, (RuntimeError, OSError)) and any(t in str(u.exc_value) for t in _IO_TEXT):
             return
         default(u)
 
+    hook._mdsph = True
     sys.unraisablehook = hook
 
 
