@@ -14,6 +14,22 @@ from .stage import run_stage
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_show_locals=False,
                   help="mdsph: MD-derived materials -> thermo-mechanically coupled SPH.")
 
+@app.callback()
+def _main():
+    """mdsph: MD-derived materials -> thermo-mechanically coupled SPH (exit codes: README)."""
+    import sys
+
+    argv = sys.argv[1:]
+    for i, a in enumerate(argv):
+        empty = (a in ("--out", "-o") and i + 1 < len(argv) and argv[i + 1].strip() == "") or \
+            (a.startswith("--out=") and a[len("--out="):].strip() == "")
+        if empty:
+            from .stage import fail
+
+            fail("--out '': an empty output directory name is not allowed (give a directory, or '.' for "
+                 "the working directory)", 2)
+
+
 OutOpt = typer.Option(None, "--out", "-o", help="output directory (default runs/<stage>/<config name>)")
 SetOpt = typer.Option(None, "--set", "-s", help="override a config key: dotted.key=value (repeatable; values parsed as YAML)")
 QuietOpt = typer.Option(False, "--quiet", "-q", help="no progress bars or chatter (batch use)")
@@ -74,7 +90,24 @@ def config_reference(out: Path = typer.Option(Path("docs/config-reference.md"), 
     parts.append(model_reference("simulate: scene file", Scene))
     for title, model in _extra_models():
         parts.append(model_reference(title, model))
-    atomic_write_text(out, "\n".join(parts))
+    from mdsph.errors import OutputDirError
+    from .stage import fail
+
+    try:
+        if str(out).strip() == "":
+            raise OutputDirError("--out '': an empty file name is not allowed")
+        if out.is_dir():
+            raise OutputDirError(f"{out}: is a directory; config-reference --out takes a file name "
+                                 f"(e.g. {out / 'config-reference.md'})")
+        if out.is_symlink():
+            raise OutputDirError(f"{out}: is a symbolic link; refusing to write through it")
+        if out.parent.exists() and not out.parent.is_dir():
+            raise OutputDirError(f"{out.parent}: is not a directory")
+        atomic_write_text(out, "\n".join(parts))
+    except OutputDirError as exc:
+        fail(str(exc), exc.exit_code)
+    except OSError as exc:
+        fail(f"{out}: cannot write ({exc.strerror or exc})", 4 if exc.errno in (28, 27, 122) else 2)
     typer.echo(f"wrote {out}")
 
 

@@ -12,7 +12,7 @@ from typing import Literal, Optional, Union
 
 from pydantic import Field, PositiveFloat, PositiveInt, model_validator
 
-from mdsph.config import StrictModel, TimeWindow
+from mdsph.config import SafeName, StrictModel, TimeWindow
 
 
 class Resolution(StrictModel):
@@ -138,7 +138,7 @@ class TimeControl(TimeWindow):
 
 
 class Probe(StrictModel):
-    name: str
+    name: SafeName = Field(description="probe name (an HDF5 group and plot file name)")
     kind: Literal["line", "point"] = "line"
     start: Optional[list[float]] = Field(None, description="line start [m]")
     end: Optional[list[float]] = Field(None, description="line end [m]")
@@ -192,6 +192,17 @@ class Numerics(StrictModel):
     min_pair_distance: float = Field(0.2, gt=0.0, lt=1.0, description="instability watch: stop when two particles come closer than this times dx")
 
 
+class Limits(StrictModel):
+    """Cost guards, checked before anything is allocated (docs/reliability.md); raise one with
+    ``--set limits.KEY=VALUE`` to run a bigger scene on purpose."""
+
+    max_particles: PositiveFloat = Field(5e6, description="largest particle count (estimated from the boxes and dx)")
+    max_steps: PositiveFloat = Field(1e8, description="largest number of time steps (time.end / dt)")
+    max_particle_steps: PositiveFloat = Field(1e12, description="largest particles x steps (about 3 h at 1e8 particle-steps/s)")
+    max_memory_bytes: PositiveFloat = Field(16e9, description="largest estimated memory [bytes]")
+    max_output_bytes: PositiveFloat = Field(50e9, description="largest estimated output size [bytes] (particles.h5 + VTU)")
+
+
 class SlabSeriesReference(StrictModel):
     kind: Literal["slab_series"] = "slab_series"
     axis: Literal["x", "y", "z"] = Field("x", description="axis along which T varies")
@@ -205,13 +216,13 @@ class SlabSeriesReference(StrictModel):
 class Analysis(StrictModel):
     reference: Optional[SlabSeriesReference] = Field(None, description="analytical solution compared along the probes")
     plot_probes: list[str] = Field(default_factory=list, description="probes plotted vs the reference")
-    plot_fields: list[str] = Field(default_factory=lambda: ["temperature"],
+    plot_fields: list[SafeName] = Field(default_factory=lambda: ["temperature"],
                                    description="fields plotted along the probes")
     field_snapshots: bool = Field(True, description="coupled runs: PNG maps of |u| at every output time")
 
 
 class Scene(StrictModel):
-    name: str = Field(description="scene name (used in output names)")
+    name: SafeName = Field(description="scene name (used in output file names: letters, digits, _ . + -)")
     dimension: Literal[1, 2, 3]
     resolution: Resolution
     materials: dict[str, Material]
@@ -227,6 +238,7 @@ class Scene(StrictModel):
     numerics: Numerics = Field(default_factory=Numerics)
     analysis: Analysis = Field(default_factory=Analysis)
     output_vtu: bool = Field(True, description="write one .vtu per output time and a .pvd collection")
+    limits: Limits = Field(default_factory=Limits, description="cost guards (refused above; see docs/reliability.md)")
     checkpoint_interval_s: Optional[float] = Field(
         60.0, ge=0.0, description="wall-clock seconds between checkpoints (checkpoint.h5; also at every output); "
                                   "null: none. A re-run into the same directory resumes from it")

@@ -14,15 +14,18 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from mdsph.errors import StabilityLimitError
+from mdsph.errors import ArtefactError, StabilityLimitError, as_interrupt
+from mdsph import signals
 from mdsph.progress import info, progress_bar
+from mdsph.safeio import ensure_subdir
 
 from . import checkpoint as ckpt
+from .cost import check_size, check_steps, estimate_particles
 from . import _threads
 from ._threads import set_threads
 from .analytical import slab_series
 from .kernels.heat import explicit_heat_steps_ledger
-from .output import H5MDWriter, VTUSeries
+from .output import H5MDWriter, ResumeMismatch, VTUSeries
 from .particles import ParticleSet, build_particles
 from .scene import Scene
 from .thermal import build_thermal_operator, check_state, output_schedule, run_implicit
@@ -84,8 +87,16 @@ class SceneRun:
         frames = self.state[0]["frames_written"] if self.state else None
         times = self.state[0]["frame_times"] if self.state else None
         lo, hi = ps.x.min(axis=0), ps.x.max(axis=0)
-        self.h5 = H5MDWriter(self.out_dir / "particles.h5", ps.dim, ps.n, lo, hi, parameters,
-                             resume_frames=frames)
+        try:
+            self.h5 = H5MDWriter(self.out_dir / "particles.h5", ps.dim, ps.n, lo, hi, parameters,
+                                 resume_frames=frames)
+        except ResumeMismatch as exc:
+            # the trajectory does not hold what the checkpoint promises (e.g. killed mid-write):
+            # start over; the integrators are deterministic, so the result is the same
+            info(f"[yellow]cannot resume[/] ({exc}); starting {scene.name} over", quiet)
+            self.state, frames, times = None, None, None
+            ckpt.remove(self.out_dir)
+            self.h5 = H5MDWriter(self.out_dir / "particles.h5", ps.dim, ps.n, lo, hi, parameters)
         self.vtu = VTUSeries(self.out_dir, scene.name, resume_times=times) if scene.output_vtu else None
         self.frame_times: list[float] = list(times or [])
         self.clock = ckpt.Clock(scene.checkpoint_interval_s)
@@ -122,10 +133,37 @@ class SceneRun:
                                      "frames_written": len(self.frame_times),
                                      "frame_times": self.frame_times}, arrays)
 
-    def close(self, ok: bool):
-        self.h5.close(keep=True)
-        if ok:
-            ckpt.remove(self.out_dir)
+    def close(self, ok: bool, interrupted: bool = False):
+        """``ok``: publish particles.h5 (the checkpoint goes only after the summary is written:
+        :meth:`finish`). Interrupted with a checkpoint: keep the partial trajectory for the
+        resume. Unstable: publish what was written (the last good outputs)."""
+        resumable = interrupted and (self.out_dir / ckpt.NAME).exists()
+        self.h5.close(keep=True, publish=not resumable)
+
+    def finish(self):
+        ckpt.remove(self.out_dir)
+
+    def verify(self, times: list[float]):
+        """Before a run says complete: every output frame is in particles.h5 (and in the VTU
+        series), with the scheduled times."""
+        path = self.out_dir / "particles.h5"
+        problems = []
+        with h5py.File(path, "r") as f:
+            def visit(name, obj):
+                if isinstance(obj, h5py.Group) and {"step", "time", "value"} <= set(obj.keys()):
+                    t = obj["time"][...]
+                    if obj["value"].shape[0] != len(times) or obj["step"].shape[0] != len(times) \
+                            or len(t) != len(times) or not np.array_equal(t, np.asarray(times, dtype=float)):
+                        problems.append(f"{name}: {len(t)} frames at {t.tolist()[:8]}")
+            f["particles/all"].visititems(visit)
+        if self.vtu is not None:
+            missing = [e for _, e in self.vtu.entries if not (self.out_dir / e).is_file()]
+            if len(self.vtu.entries) != len(times) or missing:
+                problems.append(f"vtu: {len(self.vtu.entries)} entries, missing {missing[:3]}")
+        if problems:
+            raise ArtefactError(f"{path}: the finished run's outputs are incomplete ({'; '.join(problems[:3])}, "
+                                f"expected {len(times)} frames at {times[:8]}); not marked complete -- "
+                                f"rerun with --force")
 
 
 def probe_history(h5path: Path) -> dict[str, list[tuple[float, dict]]]:
@@ -166,6 +204,9 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     t_wall0 = _time.perf_counter()
     out_dir = Path(out_dir)
     threads = set_threads(scene.numerics.threads)
+    check_size(scene, scene_path, out_dir)
+    if scene.time.dt != "auto":
+        check_steps(scene, float(scene.time.dt), estimate_particles(scene), "the given", scene_path)
     ps = build_particles(scene, scene_path)
     t_build0 = _time.perf_counter()
     op = build_thermal_operator(ps, scene.heat_sources, scene.numerics.laplacian)
@@ -188,11 +229,15 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
                     f"time.force_dt: true to run it anyway")
     else:
         dt_max = None if tc.dt == "auto" else float(tc.dt)
+    if dt_max is not None:
+        check_steps(scene, dt_max, ps.n, "the explicit" if tc.dt == "auto" else "the given", scene_path)
 
-    bounds = None
-    if not scene.heat_sources:
-        vals = np.concatenate([ps.T_init, ps.T_fixed[ps.fixed]])
-        bounds = (float(vals.min()), float(vals.max()))
+    vals = np.concatenate([ps.T_init, ps.T_fixed[ps.fixed]])
+    bounds = (float(vals.min()), float(vals.max()))
+    # with sources the maximum principle still bounds a stable step: each step moves max(T) up
+    # by at most dt max(src) and min(T) down by dt max(-src) -> a runaway (|T| ~ 1e42 from a dt
+    # just above the limit) is caught at the first chunk that leaves the widening band
+    src_rate = (float(max(op.src.max(), 0.0)), float(max(-op.src.min(), 0.0))) if scene.heat_sources else (0.0, 0.0)
 
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,
                                         "laplacian": scene.numerics.laplacian, "integrator": tc.integrator},
@@ -212,24 +257,33 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
 
     t_int0 = _time.perf_counter()
     startup = _seconds_since_process_start()
-    ok = False
+    ok = interrupted = False
     try:
-        with progress_bar(f"simulate {scene.name}", total=float(scene.time.end), quiet=quiet) as bar:
+        with signals.deferred(), \
+                progress_bar(f"simulate {scene.name}", total=float(scene.time.end), quiet=quiet) as bar:
             if tc.integrator == "explicit":
-                stats = _explicit_with_checkpoints(op, ps, times, dt_max, run, on_output, bounds,
+                stats = _explicit_with_checkpoints(op, ps, times, dt_max, run, on_output, (bounds, src_rate),
                                                    scene.numerics.chunk_steps, bar, ledger)
                 T = stats.pop("T")
             else:
                 stats = run_implicit(op, ps.T_init.copy(), times, scheme=tc.implicit_scheme, dt=dt_max,
                                      steps_per_output=tc.implicit_steps_per_output, on_output=on_output,
-                                     x=ps.x, bounds=bounds, on_progress=lambda t: bar.update(completed=t),
+                                     x=ps.x, bounds=None if scene.heat_sources else bounds,
+                                     on_progress=lambda t: (bar.update(completed=t), signals.check()),
                                      ledger=ledger)
                 T = stats.pop("T")
         ok = True
+    except (KeyboardInterrupt, SystemError) as exc:
+        ki = as_interrupt(exc)
+        if ki is None:
+            raise
+        interrupted = True
+        raise ki from None
     finally:
         # keep what was written (last good outputs) even when the run went unstable
-        run.close(ok)
+        run.close(ok, interrupted)
     t_int = _time.perf_counter() - t_int0
+    run.verify(times)
     energy_final = energy_balance(op, T, e0, ledger["boundary_J"], float(times[-1]))
 
     hist = probe_history(out_dir / "particles.h5")
@@ -278,7 +332,14 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         for name, errs in errors.items():
             txt = ", ".join(f"{e['time']:g} s: {e['max_abs_temperature_error_K']:.3g} K" for e in errs)
             info(f"  max |T - analytical| along '{name}': {txt}", quiet)
-    return {"results": results, "files": files, "inputs": material_inputs(ps)}
+    return {"results": results, "files": files, "inputs": material_inputs(ps), "after_summary": [run.finish]}
+
+
+def _band(bounds, t: float) -> tuple[float, float]:
+    """Physical temperature range at time t: the initial/held range widened by the largest
+    source (sink) heating rate times t, plus 5% slack of the source part (corrected Laplacian)."""
+    (lo, hi), (up, down) = bounds
+    return lo - 1.05 * down * t, hi + 1.05 * up * t
 
 
 def energy_balance(op, T: np.ndarray, e0: float, boundary_J: float, t: float) -> dict:
@@ -328,8 +389,9 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
                 done += m
                 step += m
                 steps_here += m
-                check_state(T, step, t_prev + done * dt, ps.x, bounds)
+                check_state(T, step, t_prev + done * dt, ps.x, _band(bounds, t_prev + done * dt))
                 bar.update(completed=t_prev + done * dt)
+                signals.check()              # a SIGINT/SIGTERM is raised here, between chunks
                 if done < nsteps:
                     run.checkpoint({"t": t_prev + done * dt, "interval": k, "done": done, "step": step,
                                     "boundary_J": ledger["boundary_J"]}, {"T": T})
@@ -350,8 +412,7 @@ def _balance_summary(series: list[dict], final: dict) -> dict:
 
 def make_plots(scene: Scene, ps: ParticleSet, probe_hist: dict, out_dir: Path) -> list[Path]:
     files = []
-    pdir = out_dir / "plots"
-    pdir.mkdir(exist_ok=True)
+    pdir = ensure_subdir(out_dir, "plots")
     names = scene.analysis.plot_probes or list(ps.probes)
     for name in names:
         hist = [(t, f) for t, f in probe_hist.get(name, []) if t > 0]

@@ -6,11 +6,15 @@ from pathlib import Path
 
 import numpy as np
 
+from mdsph.errors import as_interrupt
+from mdsph import signals
 from mdsph.progress import info, progress_bar
+from mdsph.safeio import ensure_subdir
 
 from . import _threads
 from ._threads import set_threads
-from .coupled import CoupledRunner, energies, initial_state, run_coupled
+from .cost import check_size, check_steps, estimate_particles
+from .coupled import CoupledRunner, energies, initial_state, mechanical_limit, run_coupled
 from .kernels.solid import von_mises
 from .particles import build_particles
 from .scene import Scene
@@ -52,6 +56,9 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     t_wall0 = _time.perf_counter()
     out_dir = Path(out_dir)
     threads = set_threads(scene.numerics.threads)
+    check_size(scene, scene_path, out_dir)
+    if scene.time.dt != "auto":
+        check_steps(scene, float(scene.time.dt), estimate_particles(scene), "the given", scene_path)
     ps = build_particles(scene, scene_path)
     times = output_schedule(scene.time.end, scene.time.outputs)
     # thermal limit from the static operator of the initial configuration
@@ -63,6 +70,9 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     runner = CoupledRunner(ps, scene.numerics, op.src, scene.numerics.laplacian, scene.time.dt_fraction,
                            th_limit, g, heat_op=op)
     st = initial_state(ps)
+    if scene.time.dt == "auto":
+        check_steps(scene, mechanical_limit(ps, st, scene.numerics.cfl, scene.numerics.inertia_scaling), ps.n,
+                    "the mechanical (CFL)", scene_path)
     dt_user = None if scene.time.dt == "auto" else float(scene.time.dt)
     plane = "plane strain" if ps.dim == 2 else ("uniaxial strain" if ps.dim == 1 else "3D")
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,
@@ -82,18 +92,26 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
 
     t_int0 = _time.perf_counter()
     startup = _seconds_since_process_start()
-    ok = False
+    ok = interrupted = False
     try:
-        with progress_bar(f"simulate {scene.name} (TMC-SPH)", total=float(scene.time.end), quiet=quiet) as bar:
+        with signals.deferred(), \
+                progress_bar(f"simulate {scene.name} (TMC-SPH)", total=float(scene.time.end), quiet=quiet) as bar:
             stats = run_coupled(runner, st, times, dt_user, scene.numerics.cfl, scene.time.force_dt, on_output,
-                                on_progress=lambda t: bar.update(completed=t), chunk=scene.numerics.chunk_steps,
+                                on_progress=lambda t: (bar.update(completed=t), signals.check()), chunk=scene.numerics.chunk_steps,
                                 where=str(scene_path), resume=run.state,
                                 on_checkpoint=lambda meta, arrays, force: run.checkpoint(meta, arrays, force),
                                 frames_written=len(run.frame_times))
         ok = True
+    except (KeyboardInterrupt, SystemError) as exc:
+        ki = as_interrupt(exc)
+        if ki is None:
+            raise
+        interrupted = True
+        raise ki from None
     finally:
-        run.close(ok)
+        run.close(ok, interrupted)
     t_int = _time.perf_counter() - t_int0
+    run.verify(times)
     h5path = out_dir / "particles.h5"
     hist = probe_history(h5path)
     errors = reference_errors(scene, ps, hist)
@@ -136,7 +154,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         for name, errs in errors.items():
             txt = ", ".join(f"{e['time']:g} s: {e['max_abs_temperature_error_K']:.3g} K" for e in errs)
             info(f"  max |T - analytical| along '{name}': {txt}", quiet)
-    return {"results": results, "files": files, "inputs": material_inputs(ps)}
+    return {"results": results, "files": files, "inputs": material_inputs(ps), "after_summary": [run.finish]}
 
 
 def read_energies(h5path: Path) -> list[dict]:
@@ -179,8 +197,7 @@ def field_snapshots(scene, h5path: Path, out_dir: Path) -> list[Path]:
 def displacement_plots(scene, ps, probe_hist, out_dir: Path) -> list[Path]:
     """Displacement along each plotted probe vs the static thermal-strain solution."""
     files = []
-    pdir = out_dir / "plots"
-    pdir.mkdir(exist_ok=True)
+    pdir = ensure_subdir(out_dir, "plots")
     for name in scene.analysis.plot_probes or list(ps.probes):
         hist = [(t, f) for t, f in probe_hist.get(name, []) if t > 0]
         if not hist or "displacement" not in hist[0][1]:

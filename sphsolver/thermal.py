@@ -71,8 +71,9 @@ class ThermalOperator:
                 free = ~self.fixed
                 Af = A[free][:, free]
                 if Af.shape[0] > 2:
+                    v0 = np.random.default_rng(0).standard_normal(Af.shape[0])  # seeded: deterministic limit
                     lam = spla.eigs(Af, k=1, which="LM", return_eigenvectors=False, tol=1e-6,
-                                    maxiter=5000)
+                                    maxiter=5000, v0=v0)
                     lam = float(np.abs(lam[0]))
                     if lam > 0:
                         return 2.0 / lam, "eigenvalue"
@@ -125,7 +126,8 @@ def check_state(T: np.ndarray, step: int, t: float, x: np.ndarray, bounds: tuple
             raise InstabilityError(
                 f"unstable at step {step} (t = {t:.6g} s): temperature {T[i]:.6g} K at particle {i}, "
                 f"position {np.round(x[i], 6).tolist()} left the physical range [{lo:.6g}, {hi:.6g}] K "
-                f"(no sources); reduce dt or check the scene; the last good output is kept")
+                f"(initial and held temperatures, widened by any heat source); reduce dt or check the scene; "
+                f"the last good output is kept")
 
 
 def run_explicit(op: ThermalOperator, T: np.ndarray, times: list[float], dt_max: float,
