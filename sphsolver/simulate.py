@@ -247,11 +247,9 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
               "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume}
     ledger = {"boundary_J": 0.0}
     e0 = op.thermal_energy(ps.T_init)
-    balance_series: list[dict] = []
 
     def on_output(k: int, t: float, T: np.ndarray):
         bal = energy_balance(op, T, e0, ledger["boundary_J"], t)
-        balance_series.append(bal)
         run.write_output(k, t, ps.x, derived_fields(ps, T), static,
                          observables={f"energy/{key}": val for key, val in bal.items() if key != "time_s"})
 
@@ -311,7 +309,7 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         if t_int > 0 and tc.integrator == "explicit" else None,
         "correction_fallbacks": op.correction_fallbacks,
         "heat_consistency_residual": op.consistency_residual,
-        "energy_balance": _balance_summary(balance_series, energy_final),
+        "energy_balance": _balance_summary(out_dir / "particles.h5", energy_final),
         "output_times_s": times,
         "final_temperature_range_K": [float(np.min(T)), float(np.max(T))],
         "errors_vs_reference": errors,
@@ -403,9 +401,12 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
     return {"steps": step, "steps_this_process": steps_here, "T": T}
 
 
-def _balance_summary(series: list[dict], final: dict) -> dict:
-    worst = max((abs(b["relative_residual"]) for b in series), default=0.0)
-    worst = max(worst, abs(final["relative_residual"]))
+def _balance_summary(h5path: Path, final: dict) -> dict:
+    """The ledger's summary from the series in particles.h5 (every output, resumed or not)."""
+    with h5py.File(h5path, "r") as f:
+        key = "observables/energy/relative_residual/value"
+        series = f[key][...] if key in f else np.zeros(0)
+    worst = max(float(np.max(np.abs(series))) if series.size else 0.0, abs(final["relative_residual"]))
     return {"final": final, "max_relative_residual": worst, "tolerance": ENERGY_TOLERANCE,
             "ok": bool(worst <= ENERGY_TOLERANCE)}
 
