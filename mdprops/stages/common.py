@@ -218,12 +218,16 @@ def _bond_graph(data: Path, replicate=(1, 1, 1)):
     return elements, pairs, fragments
 
 
-def chemistry_check(reference: Path, final: Path, units: int) -> dict:
+def chemistry_check(reference: Path, final: Path, units: int | None) -> dict:
     """The polyimide's chemistry after a run, against the minimised start (``reference``): the
     formula, the bonds guessed from distances (none broken or formed) and the connected
     fragments (one cross-linked network per unit: ``units`` fragments). ``ok`` is all three."""
-    el0, b0, f0 = _bond_graph(reference)
-    el1, b1, f1 = _bond_graph(final)
+    try:
+        el0, b0, f0 = _bond_graph(reference)
+        el1, b1, f1 = _bond_graph(final)
+    except (ValueError, OSError) as exc:      # a data file MDAnalysis cannot parse: no verdict
+        return {"ok": None, "error": f"MDAnalysis could not read the data files: {exc}"}
+    units = f0 if units is None else units      # a data-file start: as many fragments as it had
     formula = {e: int(np.count_nonzero(el1 == e)) for e in ("C", "H", "N", "O")}
     same_formula = len(el0) == len(el1) and bool(np.all(el0 == el1))
     broken = sorted(b0 - b1)

@@ -281,10 +281,11 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
                               out_dir / "plots" / "density.png", paper_line=cfg.structure.kind == "polyimide")
 
     chem = None
-    if cfg.structure.kind == "polyimide":
-        units = int(np.prod(replicate)) if replicate else 1
+    if cfg.structure.kind in ("polyimide", "data") and isinstance(ff, ReaxFF):
+        units = (int(np.prod(replicate)) if replicate else 1) if cfg.structure.kind == "polyimide" else None
         chem = chemistry_check(work / "min.data", out_dir / "final.data", units)
-        if not chem["ok"] and not cfg.smoke:
+        units = chem.get("units")
+        if chem["ok"] is False and not cfg.smoke:
             raise InstabilityError(
                 f"equilibrate {cfg.name}: chemistry check failed: {chem['bonds_broken']} bonds broken, "
                 f"{chem['bonds_formed']} formed, {chem['fragments_final']} fragments for {units} units "

@@ -206,7 +206,9 @@ def test_conductivity_equilibration_and_production_chain(crystal):
     b = run_stage("conductivity", LJ / "liquid_conductivity.yaml", root / "k_chained", *sets, "run.chain.wall_s=1")
     prod = json.loads((root / "k_chained" / "work" / "production" / "chain.json").read_text())
     assert len(prod) >= 2 and all(p["start"] % 500 == 0 for p in prod)
-    assert len(json.loads((root / "k_chained" / "work" / "equil" / "chain.json").read_text())) >= 2
+    # the 2000-step equilibration may fit in one 1 s part on a fast machine (wall-time budget):
+    # its chaining is what the equilibrate/tensile tests above force; here it must at least be recorded
+    assert len(json.loads((root / "k_chained" / "work" / "equil" / "chain.json").read_text())) >= 1
     with h5py.File(root / "k_ref" / "data.h5") as x, h5py.File(root / "k_chained" / "data.h5") as y:
         assert np.array_equal(x["/profile/block_step"][:], y["/profile/block_step"][:])
         assert len(x["/profile/block_step"][:]) == 10
