@@ -20,8 +20,8 @@ import scipy.sparse.linalg as spla
 
 from .cells import free_surface_moments
 from .kernels.heat import (assemble_conduction_coefficients, conduction_pair_factors, conductances_to_rates,
-                           consistent_pair_weights, laplacian_correction, moment_block_diagonal, moment_residual,
-                           moment_size, moment_system_apply, symmetric_base_weights)
+                           consistent_pair_weights, laplacian_correction, moment_residual, moment_size,
+                           symmetric_base_weights)
 from .neighbours import build_neighbour_slots
 
 SCHEMES = ("conservative", "corrected", "paper")

@@ -321,7 +321,7 @@ def heat_source_rate(x, vol, rho, c, fixed, src_pos, src_power, h, dim):
 # Lagrange multipliers z_i = (Lambda_i, mu_i) give omega_ij = omega0_ij (1 + z_i.q_ij + z_j.q_ji)
 # with q_ij = (m_ij, x_ji), m_ij = 1/2 x_ij (x) x_ij in Voigt form with sqrt(2) on the shear
 # components (so that tensor contractions are dot products); the multipliers solve a sparse
-# symmetric positive semi-definite system (J D J^T), applied here matrix-free.
+# symmetric positive semi-definite system (J D J^T), assembled in sphsolver/heat_operator.py.
 # ---------------------------------------------------------------------------------------------
 
 @njit(cache=True, inline="always")
@@ -346,6 +346,14 @@ def _moment_vector(dxv, dim, q):
         q[6] = dxv[0]
         q[7] = dxv[1]
         q[8] = dxv[2]
+
+
+@njit(cache=True, inline="always")
+def _pair_moments(x, i, j, dim, dxv, q):
+    """dxv = x_j - x_i and its moment vector q (see _moment_vector)."""
+    for d in range(dim):
+        dxv[d] = x[j, d] - x[i, d]
+    _moment_vector(dxv, dim, q)
 
 
 def moment_size(dim: int) -> int:
@@ -388,35 +396,10 @@ def moment_residual(x, nbr, cnt, w, target, free, dim):
             j = nbr[i, k]
             if j == i:
                 continue
-            for d in range(dim):
-                dxv[d] = x[j, d] - x[i, d]
-            _moment_vector(dxv, dim, q)
+            _pair_moments(x, i, j, dim, dxv, q)
             for a in range(m):
                 out[i, a] -= w[i, k] * q[a]
     return out
-
-
-@njit(cache=True, parallel=True)
-def moment_block_diagonal(x, nbr, cnt, w0, free, dim, m):
-    """D_i = sum_j w0_ij q_ij q_ij^T (the self block of J D J^T), (N, m, m)."""
-    n, width = nbr.shape
-    D = np.zeros((n, m, m))
-    for i in prange(n):
-        if not free[i]:
-            continue
-        q = np.zeros(m)
-        dxv = np.zeros(3)
-        for k in range(cnt[i]):
-            j = nbr[i, k]
-            if j == i:
-                continue
-            for d in range(dim):
-                dxv[d] = x[j, d] - x[i, d]
-            _moment_vector(dxv, dim, q)
-            for a in range(m):
-                for b in range(m):
-                    D[i, a, b] += w0[i, k] * q[a] * q[b]
-    return D
 
 
 @njit(cache=True, inline="always")
@@ -432,31 +415,6 @@ def _pair_multiplier(z, i, j, q, dim, m):
 
 
 @njit(cache=True, parallel=True)
-def moment_system_apply(x, nbr, cnt, w0, free, z, dim, out):
-    """out_i = sum_j w0_ij g_ij(z) q_ij for free i (J D J^T z); 0 for held particles."""
-    n, width = nbr.shape
-    m = z.shape[1]
-    for i in prange(n):
-        for a in range(m):
-            out[i, a] = 0.0
-        if not free[i]:
-            continue
-        q = np.zeros(m)
-        dxv = np.zeros(3)
-        for k in range(cnt[i]):
-            j = nbr[i, k]
-            if j == i:
-                continue
-            for d in range(dim):
-                dxv[d] = x[j, d] - x[i, d]
-            _moment_vector(dxv, dim, q)
-            g = w0[i, k] * _pair_multiplier(z, i, j, q, dim, m)
-            for a in range(m):
-                out[i, a] += g * q[a]
-    return out
-
-
-@njit(cache=True, parallel=True)
 def consistent_pair_weights(x, nbr, cnt, w0, z, dim):
     """omega_ij = omega0_ij (1 + g_ij(z)) [m^(dim-2)] (symmetric: g_ij = g_ji)."""
     n, width = nbr.shape
@@ -469,9 +427,7 @@ def consistent_pair_weights(x, nbr, cnt, w0, z, dim):
             j = nbr[i, k]
             if j == i:
                 continue
-            for d in range(dim):
-                dxv[d] = x[j, d] - x[i, d]
-            _moment_vector(dxv, dim, q)
+            _pair_moments(x, i, j, dim, dxv, q)
             w[i, k] = w0[i, k] * (1.0 + _pair_multiplier(z, i, j, q, dim, m))
     return w
 
