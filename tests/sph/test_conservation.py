@@ -218,3 +218,15 @@ def test_steady_layered_bar_flux_and_interface(dim, mixed):
     # and the flux equals the series-resistance flux per unit cross-section
     area = np.prod(ps.x[:, 1:].max(axis=0) - ps.x[:, 1:].min(axis=0)) if dim > 1 else 1.0
     assert fluxes.mean() / area == pytest.approx(q, rel=0.01)
+
+
+def test_source_reaching_no_free_particle_is_refused():
+    """A source inside a held region would deliver nothing: one clear message, not a silent 0 W."""
+    from mdsph.errors import ConfigError
+
+    scene, up = _box_scene(2, 11, 0.01, sources=[{"name": "s", "position": [0.0, 0.05], "power": 5.0}],
+                           boundaries=[{"name": "held", "region": {"body": "b", "side": "xmin", "layers": 3},
+                                        "temperature": 300.0}])
+    ps = build_particles(scene, None)
+    with pytest.raises(ConfigError, match="heat_sources.0.position.*reaches no free particle"):
+        build_thermal_operator(ps, scene.heat_sources, "conservative")
