@@ -91,11 +91,6 @@ class ParticleSet:
         if self.cell_vol is None:
             self.cell_vol = cell_volumes(self.cell_ext)
 
-    def heat_volume(self, scheme: str) -> np.ndarray:
-        """Volumes the heat operator balances: particle cells for ``conservative``, the uniform
-        lattice volume dx^dim (the paper's masses) for ``paper`` and ``corrected``."""
-        return self.cell_vol if scheme == "conservative" else self.vol
-
     @property
     def n(self) -> int:
         return self.x.shape[0]

@@ -80,7 +80,8 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
                                         "physics": ",".join(scene.physics), "plane": plane},
                    resume=resume, quiet=quiet)
     static = {"initial_position": ps.x, "material_id": ps.material_id, "body_id": ps.body_id,
-              "fixed_temperature": ps.fixed.astype(np.int8), "mechanical": ps.mech.astype(np.int8)}
+              "fixed_temperature": ps.fixed.astype(np.int8), "mechanical": ps.mech.astype(np.int8),
+              "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume}
 
     def on_output(k, t, state):
         v_sync = runner.synchronized_velocity(state)
