@@ -250,21 +250,10 @@ def explicit_heat_steps(T, work, nbr, cnt, a, src, dt, nsteps):
     """Advance ``nsteps`` forward-Euler steps of dT/dt = A T + src in place (T updated).
 
     ``work`` is a scratch array like T. Rows with a_ij = 0 and src = 0 (fixed-temperature
-    particles) keep their value.
+    particles) keep their value. (:func:`explicit_heat_steps_ledger` without a ledger.)
     """
-    cur = T
-    nxt = work
-    # measured (docs/benchmarks.md): below ~1e5 particles one step is too short for a
-    # parallel region to pay for waking the second thread
-    serial = T.shape[0] < PARALLEL_MIN_PARTICLES
-    for _ in range(nsteps):
-        if serial:
-            _explicit_step_serial(cur, nxt, nbr, a, src, dt)
-        else:
-            _explicit_step(cur, nxt, nbr, a, src, dt)
-        cur, nxt = nxt, cur
-    if nsteps % 2 == 1:
-        T[:] = cur
+    explicit_heat_steps_ledger(T, work, nbr, cnt, a, src, dt, nsteps, np.zeros(1),  # no rows: not read
+                               np.zeros((0, 2), dtype=np.int64))
     return T
 
 
@@ -468,10 +457,15 @@ def boundary_heat_power(T, nbr, cnt, a, heat_capacity, held_rows):
 
 @njit(cache=True)
 def explicit_heat_steps_ledger(T, work, nbr, cnt, a, src, dt, nsteps, heat_capacity, held_rows):
-    """As :func:`explicit_heat_steps`, also returning the energy [J] that entered through held
-    particles during the steps (forward Euler: exactly dt x the boundary power at each old state)."""
+    """Advance ``nsteps`` forward-Euler steps of dT/dt = A T + src in place (T updated) and return
+    the energy [J] that entered through held particles (``held_rows``: (i, slot) pairs) during
+    the steps: forward Euler changes the energy by exactly dt x the boundary power at each old
+    state. ``work`` is a scratch array like T.
+    """
     cur = T
     nxt = work
+    # measured (docs/benchmarks.md): below ~1e5 particles one step is too short for a
+    # parallel region to pay for waking the second thread
     serial = T.shape[0] < PARALLEL_MIN_PARTICLES
     e_in = 0.0
     for _ in range(nsteps):
