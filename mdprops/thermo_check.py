@@ -16,10 +16,13 @@ SMOKE_REL_TOL = 9.0
 MAX_TEMPERATURE_K = 1.0e5
 
 
-def check_temperature(temp, target: float, where: str, tail_fraction: float = 0.5, smoke: bool = False) -> float:
+def check_temperature(temp, target, where: str, tail_fraction: float = 0.5, smoke: bool = False) -> float:
     """Tail mean of ``temp``; raises InstabilityError when it is non-finite or off target
-    (``smoke``: reduced runs that cannot equilibrate only have to be within a factor 10)."""
+    (``smoke``: reduced runs that cannot equilibrate only have to be within a factor 10).
+    ``target``: a number, or one target per thermo row (a ramp: the tail is compared with the
+    ramp's mean over the same rows, not with its end point)."""
     temp = np.asarray(temp, dtype=float)
+    tgt = np.broadcast_to(np.asarray(target, dtype=float), temp.shape) if temp.size else np.zeros(0)
     if temp.size == 0:
         raise InstabilityError(f"{where}: the run wrote no thermo output")
     if not np.all(np.isfinite(temp)):
@@ -27,6 +30,7 @@ def check_temperature(temp, target: float, where: str, tail_fraction: float = 0.
         raise InstabilityError(f"{where}: temperature is {temp[i]} at thermo row {i}; the MD run went unstable")
     n = max(1, int(round(temp.size * tail_fraction)))
     mean = float(temp[-n:].mean())
+    target = float(tgt[-n:].mean())
     tol = max((SMOKE_REL_TOL if smoke else REL_TOL) * target, ABS_TOL_K)
     if abs(mean - target) > tol:
         raise InstabilityError(f"{where}: mean temperature {mean:.6g} K over the last {n} thermo rows is off the "

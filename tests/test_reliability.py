@@ -178,6 +178,16 @@ def test_md_thermo_check():
         check_temperature([1e9] * 6, 500.0, "smoke", smoke=True)
     with pytest.raises(InstabilityError, match="no thermo"):
         check_temperature([], 300.0, "run.log")
+    # a ramp 600 -> 300 K followed with a thermostat lag of ~10 K: compared with the ramp over the
+    # same rows (the end point, 300 K, would wrongly fail it: measured on the ReaxFF cooling segment)
+    import numpy as np
+
+    ramp = np.linspace(600.0, 300.0, 100)
+    assert check_temperature(ramp + 10.0, ramp, "cool") == pytest.approx(ramp[-50:].mean() + 10.0)
+    with pytest.raises(InstabilityError):
+        check_temperature(ramp + 10.0, 300.0, "cool")
+    with pytest.raises(InstabilityError):      # a ramp that never cooled
+        check_temperature(np.full(100, 600.0), ramp, "cool")
 
 
 def test_identical_configs_give_identical_stability_limits():

@@ -250,7 +250,9 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
             if seg.ensemble in ("nvt", "npt"):
                 from mdprops.thermo_check import check_temperature
 
-                check_temperature(rest[0][sel], seg.temps()[1], f"{config_path}: segment '{seg.name}' "
+                t_a, t_b = seg.temps()
+                ramp = t_a + (t_b - t_a) * (step[sel] - begin) / seg.steps     # target of each row
+                check_temperature(rest[0][sel], ramp, f"{config_path}: segment '{seg.name}' "
                                   f"(segments.{k}, log {logs[-1].name if logs else '?'})", smoke=cfg.smoke)
             time_s = t_seg0 + (step[sel] - begin) * seg.timestep_s
             trace_parts.append((step[sel], time_s, *(r[sel] for r in rest), np.full(int(sel.sum()), k)))
