@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from .cells import free_surface_moments
-from .kernels.heat import (assemble_conduction_coefficients, conduction_pair_factors, conductances_to_rates,
+from .kernels.heat import (assemble_conduction_coefficients, conduction_pair_factors,
                            consistent_pair_weights, laplacian_correction, moment_residual, moment_size,
                            symmetric_base_weights)
 from .neighbours import build_neighbour_slots
@@ -239,7 +239,8 @@ def build_heat_pairs(x, *, dim, h_p, fixed, conductivity, rho, c, scheme: str,
     if scheme == "conservative":
         vol = np.asarray(cell_vol, dtype=float)
         w, resid, iters, fallbacks = consistent_weights(x, nbr, cnt, vol, ext, h_p, fixed, dim)
-        a = conductances_to_rates(w, nbr, cnt, conductivity, rho, c, vol, fixed)
+        # a_ij = k_ij omega_ij / (rho_i V_i c_i): m_i c_i a_ij = k_ij omega_ij is symmetric (energy conserving)
+        a = assemble_conduction_coefficients(w, np.ones_like(w), nbr, cnt, conductivity, rho * vol, c, fixed)
     else:
         vol = np.asarray(lattice_vol, dtype=float)
         F = conduction_pair_factors(x, nbr, cnt, vol, h_p, dim)

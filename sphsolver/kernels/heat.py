@@ -421,27 +421,6 @@ def consistent_pair_weights(x, nbr, cnt, w0, z, dim):
     return w
 
 
-@njit(cache=True, parallel=True)
-def conductances_to_rates(w, nbr, cnt, conductivity, rho, c, vol, fixed):
-    """a_ij = k_ij omega_ij / (m_i c_i) [1/s] with m_i = rho_i V_i, k_ij the harmonic mean;
-    0 for held rows. Then m_i c_i a_ij = k_ij omega_ij is symmetric (energy conserving)."""
-    n, width = nbr.shape
-    a = np.zeros((n, width))
-    for i in prange(n):
-        if fixed[i]:
-            continue
-        ki = conductivity[i]
-        inv = 1.0 / (rho[i] * vol[i] * c[i])
-        for k in range(cnt[i]):
-            j = nbr[i, k]
-            if j == i:
-                continue
-            kj = conductivity[j]
-            kij = 2.0 * ki * kj / (ki + kj) if (ki + kj) > 0.0 else 0.0
-            a[i, k] = kij * w[i, k] * inv
-    return a
-
-
 @njit(cache=True)
 def boundary_heat_power(T, nbr, cnt, a, heat_capacity, held_rows):
     """Power [W] (per unit depth in 2D, per unit area in 1D) flowing from held particles into
