@@ -52,7 +52,7 @@ def run(overrides: dict, window: float, dx: float, out: Path) -> dict:
     wall = time.perf_counter() - t0
     with h5py.File(out / "particles.h5") as f:
         part = f["particles/all"]
-        fields = {k: part[f"{k}/value"][-1] for k in ("temperature", "thermal_stress", "von_mises_stress",
+        fields = {k: part[f"{k}/value"][-1] for k in ("temperature", "constrained_thermal_stress", "von_mises_stress",
                                                        "displacement")}
     return {"wall_s": wall, "steps": res["steps"], "rate": res["particle_steps_per_s"],
             "ke_over_strain": res["max_kinetic_to_strain_energy"], "fields": fields, "n": res["particles"]}
@@ -81,7 +81,7 @@ def main():
         rows[name] = {"wall_s": r["wall_s"], "steps": r["steps"], "ke_over_strain": r["ke_over_strain"],
                       "deviation": dev, "reference_scale": scale, "projected_50s_wall_s": proj}
         print(f"{name:45s} wall {r['wall_s']:7.2f} s  steps {r['steps']:7d}  dT {dev['temperature']:.2e} K  "
-              f"d sigma_th {dev['thermal_stress']:.3g} Pa  d vM {dev['von_mises_stress']:.3g} Pa  "
+              f"d sigma_th {dev['constrained_thermal_stress']:.3g} Pa  d vM {dev['von_mises_stress']:.3g} Pa  "
               f"du {dev['displacement']:.2e} m  KE/U {r['ke_over_strain']:.2g}  50 s @ {args.target_dx} m: "
               f"{proj / 60:.1f} min", flush=True)
     args.json.parent.mkdir(parents=True, exist_ok=True)

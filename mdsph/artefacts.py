@@ -33,7 +33,7 @@ os.umask(_UMASK)
 
 #: current layout version of every artefact kind this code writes (bump on a breaking change)
 SCHEMA_VERSIONS: dict[str, int] = {
-    "mdsph.simulate": 1,
+    "mdsph.simulate": 2,     # 2: particles.h5 step = integration step, units, static fields as datasets
     "mdsph.equilibrate": 1,
     "mdsph.tensile": 1,
     "mdsph.bulk": 1,
@@ -42,9 +42,16 @@ SCHEMA_VERSIONS: dict[str, int] = {
     "mdsph.fit": 1,
     "mdsph.material_card": 1,
     "mdsph.fdm": 1,
-    "mdsph.checkpoint": 2,   # 2: separate heat neighbour list (nbr_h, cnt_h)
+    "mdsph.checkpoint": 3,   # 2: separate heat neighbour list (nbr_h, cnt_h); 3: particles.h5 layout 2
     "mdsph.insulation_report": 1,
     "mdsph.study": 1,
+}
+
+#: oldest layout version this code still reads, where it is not 1 (older files are refused with
+#: the reason, instead of being misread)
+MIN_READABLE: dict[str, tuple[int, str]] = {
+    "mdsph.simulate": (2, "its particles.h5 has the layout-1 H5MD (step = output index, static fields "
+                          "per frame, no units, field 'thermal_stress')"),
 }
 
 
@@ -227,9 +234,13 @@ def read_artefact(path: Path | str, expected_schema: str | tuple[str, ...],
         raise ArtefactError(f"{path}: artefact is of kind '{schema}', expected {' or '.join(expected)}")
     version = doc.get("schema_version")
     known = SCHEMA_VERSIONS.get(schema)
+    oldest, why = MIN_READABLE.get(schema, (1, ""))
+    if isinstance(version, int) and known is not None and 1 <= version < oldest:
+        raise ArtefactError(f"{path}: '{schema}' schema version {version} was written by an older mdsph: {why}; "
+                            f"this code reads versions {oldest}..{known} -- re-run that stage (with --force)")
     if not isinstance(version, int) or known is None or version > known or version < 1:
         raise ArtefactError(f"{path}: '{schema}' schema version {version!r} is not supported by this "
-                            f"code (supports 1..{known}); upgrade mdsph or re-run that stage")
+                            f"code (supports {oldest}..{known}); upgrade mdsph or re-run that stage")
     if require_complete and doc.get("status", "complete") != "complete":
         raise ArtefactError(f"{path}: artefact is from an unfinished run (status {doc.get('status')!r})")
     return doc

@@ -55,7 +55,7 @@ def fdm_profile(fdm_dir: Path | str, t: float) -> tuple[np.ndarray, np.ndarray]:
 def probe_temperature(sim_dir: Path | str, probe: str, t: float,
                       axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """``(x [m], T [K])`` of probe ``probe`` of the simulate run in ``sim_dir`` at time ``t``;
-    x is coordinate ``axis`` of the probe particles' positions in the first frame."""
+    x is coordinate ``axis`` of the probe particles' initial (reference) positions."""
     sim_dir = Path(sim_dir)
     read_artefact(sim_dir, "mdsph.simulate")
     path = sim_dir / "particles.h5"
@@ -68,7 +68,9 @@ def probe_temperature(sim_dir: Path | str, probe: str, t: float,
         idx = grp["indices"][...]
         j = _time_index(grp["temperature/time"][...], float(t), f"{path} probe '{probe}'")
         T = grp["temperature/value"][j].astype(float)
-        x = f["particles/all/position/value"][0][:, axis][idx].astype(float)
+        part = f["particles/all"]
+        x0 = part["initial_position"][()] if "initial_position" in part else part["position/value"][0]
+        x = x0[:, axis][idx].astype(float)
     return x, T
 
 

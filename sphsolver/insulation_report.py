@@ -1,7 +1,14 @@
 """The paper's insulation study (Sec. 5) as a report: bare vs polyimide-insulated aluminium
 plate, each against the 1D FDM reference, with the paper's figures (midline temperature;
-temperature, thermal strain and thermal stress fields at the initial particle positions,
-bare left / insulated right) and the checks the paper states in words.
+temperature, thermal strain, fully constrained thermal stress -3 K alpha (T - T0) and the
+mechanical von Mises stress fields at the initial particle positions, bare left / insulated
+right) and the checks the paper states in words, each number named for what it is:
+
+* ``constrained_thermal_stress`` = -3 K alpha (T - T0): the stress of a body whose thermal
+  expansion is fully prevented (what the paper plots as "thermal stress"); it follows from the
+  temperature alone, so its reference is the same expression of the FDM temperature;
+* ``von_mises_stress`` / ``stress``: the stress the coupled (thermo-elastic-plastic) solver
+  computes for the free plate.
 """
 from __future__ import annotations
 
@@ -17,6 +24,7 @@ from pydantic import Field, PositiveFloat  # noqa: E402
 from mdsph.artefacts import atomic_path, atomic_write_text, input_record, read_artefact  # noqa: E402
 from mdsph.config import StrictModel  # noqa: E402
 from mdsph.errors import ArtefactError  # noqa: E402
+from mdsph.h5md import element  # noqa: E402
 
 from .compare import fdm_profile, max_midline_difference  # noqa: E402
 
@@ -39,11 +47,13 @@ def _frames(run_dir: Path) -> dict:
     path = Path(run_dir) / "particles.h5"
     with h5py.File(path, "r") as f:
         part = f["particles/all"]
-        out = {"time": part["temperature/time"][...],
-               "x0": part["initial_position/value"][0] if "initial_position" in part else part["position/value"][0],
-               "material_id": part["material_id/value"][0], "mechanical": part["mechanical/value"][0]
-               if "mechanical" in part else None}
-        for name in ("temperature", "thermal_strain", "thermal_stress", "von_mises_stress"):
+        x0 = element(part, "initial_position")
+        out = {"time": part["temperature/time"][...], "x0": x0,
+               "material_id": element(part, "material_id"),
+               "mechanical": element(part, "mechanical") if "mechanical" in part else None,
+               "spacing": element(part, "thermal_volume") ** (1.0 / x0.shape[1]) if "thermal_volume" in part
+               else None}
+        for name in ("temperature", "thermal_strain", "constrained_thermal_stress", "von_mises_stress", "stress"):
             if name in part:
                 out[name] = part[f"{name}/value"][...]
     return out
@@ -61,7 +71,7 @@ def _probe_field(run_dir: Path, probe: str, field: str, t: float):
     with h5py.File(path, "r") as f:
         grp = f[f"observables/probes/{probe}"]
         j = _index(grp[f"{field}/time"][...], t, str(path))
-        x = f["particles/all/position/value"][0][:, 0][grp["indices"][...]]
+        x = element(f["particles/all"], "initial_position")[:, 0][grp["indices"][...]]
         return x.astype(float), grp[f"{field}/value"][j].astype(float)
 
 
@@ -79,7 +89,8 @@ def _check_run(cfg: InsulationReportConfig, key: str, doc: dict) -> None:
             raise ArtefactError(f"{where}: its first body has no reference_temperature")
         with h5py.File(path, "r") as f:
             part = f["particles/all"]
-            for name in ("temperature", "thermal_strain", "thermal_stress", "material_id", "initial_position"):
+            for name in ("temperature", "thermal_strain", "constrained_thermal_stress", "von_mises_stress",
+                         "material_id", "initial_position"):
                 if name not in part:
                     raise ArtefactError(f"{where}: {path} has no field '{name}'")
             grp = f.get(f"observables/probes/{cfg.probe}")
@@ -145,27 +156,32 @@ def _make_report(cfg: InsulationReportConfig, out_dir: Path, docs: dict) -> dict
     plt.close(fig)
     files.append(p)
 
-    # 2. field maps, bare left / insulated right, particles at initial positions
-    for field, unit in (("temperature", "K"), ("thermal_strain", "-"), ("thermal_stress", "Pa")):
+    # 2. field maps, bare left / insulated right, particles at initial positions, each drawn
+    #    as a square of its own spacing (the coarse aluminium and the fine polyimide both fill)
+    from .plots import LABELS, scatter_field
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    for field in ("temperature", "thermal_strain", "constrained_thermal_stress", "von_mises_stress"):
         if field not in bare or field not in ins:
             continue
-        fig, axes = plt.subplots(len(cfg.times), 2, figsize=(11, 1.6 * len(cfg.times) + 0.8),
+        name, unit = LABELS.get(field, (field, ""))
+        fig, axes = plt.subplots(len(cfg.times), 2, figsize=(12, 1.9 * len(cfg.times) + 1.2),
                                  constrained_layout=True, squeeze=False)
         vals = np.concatenate([bare[field].ravel(), ins[field].ravel()])
-        vmin, vmax = float(np.min(vals)), float(np.max(vals))
+        norm = Normalize(float(np.min(vals)), float(np.max(vals)))
+        fig.colorbar(ScalarMappable(norm=norm, cmap="inferno"), ax=axes, shrink=0.8, label=f"{name} [{unit}]")
+        fig.suptitle(f"{name}: bare plate (left), insulated plate (right); particles at their initial positions",
+                     fontsize=10)
         for r, t in enumerate(cfg.times):
             for c, (key, fr) in enumerate((("bare", bare), ("insulated", ins))):
-                j = _index(fr["time"], t, f"{getattr(cfg, key)}")
+                j_ = _index(fr["time"], t, f"{getattr(cfg, key)}")
                 ax = axes[r, c]
-                xs = np.unique(np.round(fr["x0"][:, 0], 9))
-                dxp = float(np.min(np.diff(xs))) if xs.size > 1 else 0.01
-                pts_per_m = 72.0 * 5.0 / max(float(np.ptp(fr["x0"][:, 0])), 1e-9)
-                sc = ax.scatter(fr["x0"][:, 0], fr["x0"][:, 1], c=fr[field][j], s=(dxp * pts_per_m) ** 2,
-                                marker="s", cmap="inferno", vmin=vmin, vmax=vmax, linewidths=0)
-                ax.set_aspect("equal")
-                ax.set_title(f"{key}, t = {t:g} s", fontsize=8)
-                ax.tick_params(labelsize=6)
-        fig.colorbar(sc, ax=axes, shrink=0.8, label=f"{field} [{unit}]")
+                scatter_field(ax, fr["x0"], fr[field][j_], fr["spacing"], cmap="inferno", norm=norm)
+                ax.set_title(f"{key}, t = {t:g} s", fontsize=9)
+                ax.set_xlabel("x [m]", fontsize=8)
+                ax.set_ylabel("y [m]", fontsize=8)
+                ax.tick_params(labelsize=7)
         p = plots / f"{field}_fields.png"
         with atomic_path(p) as tmp:
             fig.savefig(tmp, dpi=110, format="png")
@@ -178,30 +194,54 @@ def _make_report(cfg: InsulationReportConfig, out_dir: Path, docs: dict) -> dict
     x_b, x_i = bare["x0"][:, 0], ins["x0"][:, 0]
     mech_i = ins["mechanical"].astype(bool) if ins["mechanical"] is not None else np.ones_like(x_i, bool)
     band = mech_i & (x_i >= cfg.interface_x - 1e-12) & (x_i <= cfg.interface_x + cfg.interface_band)
-    res["insulated_interface_band_max_abs_thermal_stress_Pa"] = float(np.max(np.abs(ins["thermal_stress"][ji][band])))
+    # 3 K alpha of the aluminium from the stored fields (constrained stress / thermal strain)
+    strain_b = bare["thermal_strain"][jb]
+    ok = np.abs(strain_b) > 1e-12
+    three_k = float(np.median(-bare["constrained_thermal_stress"][jb][ok] / strain_b[ok])) if ok.any() else float("nan")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        alpha = float(np.median(strain_b[ok] / (bare["temperature"][jb][ok] - T0))) if ok.any() else float("nan")
+    xf, Tf = fdm_profile(cfg.fdm_insulated, t_end)
+    fsel = (xf >= cfg.interface_x - 1e-12) & (xf <= cfg.interface_x + cfg.interface_band)
+    sigma_fdm = float(np.max(np.abs(three_k * alpha * (Tf[fsel] - T0)))) if fsel.any() else float("nan")
+    res["insulated_interface_band_max_abs_constrained_thermal_stress_Pa"] = \
+        float(np.max(np.abs(ins["constrained_thermal_stress"][ji][band])))
+    res["insulated_interface_band_fdm_constrained_thermal_stress_Pa"] = sigma_fdm
+    res["insulated_interface_band_max_von_mises_stress_Pa"] = float(np.max(ins["von_mises_stress"][ji][band]))
     res["insulated_interface_band_max_abs_dT_K"] = float(np.max(np.abs(ins["temperature"][ji][band] - T0)))
+    res["insulated_interface_band_fdm_max_abs_dT_K"] = float(np.max(np.abs(Tf[fsel] - T0))) if fsel.any() else None
     hot = x_b <= x_b.min() + 1e-12
-    sigma_hot = float(np.mean(np.abs(bare["thermal_stress"][jb][hot])))
+    sigma_hot = float(np.mean(np.abs(bare["constrained_thermal_stress"][jb][hot])))
     mats = docs["bare"]["config"]["materials"]
-    res["bare_hot_end_abs_thermal_stress_Pa"] = sigma_hot
-    # 3 K alpha (T_hot - T0) from the stored fields: thermal_strain = alpha dT, stress = -3 K alpha dT
-    alpha_dT = float(np.mean(bare["thermal_strain"][jb][hot]))
-    K3 = sigma_hot / abs(alpha_dT) if alpha_dT else float("nan")
-    res["bare_hot_end_expected_Pa"] = abs(K3 * alpha_dT)
+    res["bare_hot_end_abs_constrained_thermal_stress_Pa"] = sigma_hot
+    res["bare_hot_end_von_mises_stress_Pa"] = float(np.mean(bare["von_mises_stress"][jb][hot]))
+    if "stress" in bare:
+        res["bare_hot_end_mean_stress_Pa"] = float(np.mean(bare["stress"][jb][hot][:, :3].sum(axis=1) / 3.0))
     res["bare_hot_end_temperature_K"] = float(np.mean(bare["temperature"][jb][hot]))
-    # right ends: thermal stress along the midline probes, insulated interpolated onto the bare x
-    xb_p, sb = _probe_field(cfg.bare, cfg.probe, "thermal_stress", t_end)
-    xi_p, si = _probe_field(cfg.insulated, cfg.probe, "thermal_stress", t_end)
-    sel = xb_p >= xb_p.max() - cfg.right_band
-    oi = np.argsort(xi_p)
-    diff = float(np.max(np.abs(sb[sel] - np.interp(xb_p[sel], xi_p[oi], si[oi]))))
-    res["right_end_max_thermal_stress_difference_Pa"] = diff
-    res["right_end_max_abs_thermal_stress_Pa"] = float(np.max(np.abs(sb[sel])))
+    # right ends: along the midline probes, insulated interpolated onto the bare x
+    right = {}
+    for fld in ("constrained_thermal_stress", "von_mises_stress"):
+        xb_p, sb = _probe_field(cfg.bare, cfg.probe, fld, t_end)
+        xi_p, si = _probe_field(cfg.insulated, cfg.probe, fld, t_end)
+        sel = xb_p >= xb_p.max() - cfg.right_band
+        oi = np.argsort(xi_p)
+        right[fld] = (float(np.max(np.abs(sb[sel] - np.interp(xb_p[sel], xi_p[oi], si[oi])))),
+                      float(np.max(np.abs(sb[sel]))))
+    diff, peak = right["constrained_thermal_stress"]
+    res["right_end_max_constrained_thermal_stress_difference_Pa"] = diff
+    res["right_end_max_abs_constrained_thermal_stress_Pa"] = peak
+    res["right_end_max_von_mises_difference_Pa"], res["right_end_max_von_mises_stress_Pa"] = right["von_mises_stress"]
     res["_materials"] = list(mats)
 
+    s_sph = res["insulated_interface_band_max_abs_constrained_thermal_stress_Pa"]
+    holds = "holds" if sigma_fdm < 5e3 else "does not hold"
     lines = [f"# {cfg.name}: aluminium plate with and without superelastic-polyimide insulation", "",
              f"Runs: bare `{cfg.bare}`, insulated `{cfg.insulated}`; FDM references `{cfg.fdm_bare}`, "
              f"`{cfg.fdm_insulated}`. T0 = {T0:g} K.", "",
+             "Two stresses, named for what they are: the **fully constrained thermal stress** "
+             "-3·K·α·(T - T0) (K the bulk modulus, α the linear expansion coefficient; the stress if "
+             "thermal expansion were fully prevented; the paper's \"thermal stress\"), a function of the "
+             "temperature alone; and the **mechanical stress** the coupled solver computes for the free "
+             "plate (von Mises, mean stress).", "",
              "## Midline temperature, TMC-SPH vs FDM (max abs difference, K)", "",
              "| plate | " + " | ".join(f"{t:g} s" for t in cfg.times) + " |",
              "|---|" + "---|" * len(cfg.times)]
@@ -209,22 +249,32 @@ def _make_report(cfg: InsulationReportConfig, out_dir: Path, docs: dict) -> dict
         lines.append(f"| {key} | " + " | ".join(f"{dT[key][t]:.3g}" for t in cfg.times) + " |")
     lines += ["", "![midline](plots/midline_temperature_sph_vs_fdm.png)", "",
               f"## The paper's statements at t = {t_end:g} s", "",
-              f"- insulated plate, aluminium within {cfg.interface_band * 1e3:g} mm of the interface: max "
-              f"abs(thermal stress) = {res['insulated_interface_band_max_abs_thermal_stress_Pa']:.4g} Pa "
-              f"(paper: well below 5 kPa); max abs(T - T0) = {res['insulated_interface_band_max_abs_dT_K']:.3g} K",
-              f"- bare plate hot end: abs(thermal stress) = {sigma_hot / 1e6:.4g} MPa at "
-              f"T = {res['bare_hot_end_temperature_K']:.4g} K, 3 K alpha (T - T0) = "
-              f"{res['bare_hot_end_expected_Pa'] / 1e6:.4g} MPa (paper: about 480 MPa)",
-              f"- right ends (last {cfg.right_band:g} m of the midline): max difference of thermal stress "
-              f"between the plates {diff / 1e6:.4g} MPa, against a peak of "
-              f"{res['right_end_max_abs_thermal_stress_Pa'] / 1e6:.4g} MPa (paper: identical)", "",
+              f"- insulated plate, aluminium within {cfg.interface_band * 1e3:g} mm of the interface: "
+              f"max abs(fully constrained thermal stress) = {s_sph:.4g} Pa (TMC-SPH), {sigma_fdm:.4g} Pa from "
+              f"the FDM temperature (the reference; max abs(T - T0) = "
+              f"{res['insulated_interface_band_fdm_max_abs_dT_K']:.3g} K FDM, "
+              f"{res['insulated_interface_band_max_abs_dT_K']:.3g} K TMC-SPH); mechanical von Mises stress there "
+              f"{res['insulated_interface_band_max_von_mises_stress_Pa']:.4g} Pa. The paper's \"below 5 kPa "
+              f"near the interface\" {holds} for the FDM reference of the stated problem.",
+              f"- bare plate hot end (T = {res['bare_hot_end_temperature_K']:.4g} K): fully constrained thermal "
+              f"stress {sigma_hot / 1e6:.4g} MPa in magnitude (the paper: about 480 MPa; T0 was chosen to give it, "
+              f"docs/insulation.md, so this agrees by construction); the mechanical stress of the free plate "
+              f"there: von Mises {res['bare_hot_end_von_mises_stress_Pa'] / 1e6:.4g} MPa"
+              + (f", mean stress {res['bare_hot_end_mean_stress_Pa'] / 1e6:.4g} MPa"
+                 if "bare_hot_end_mean_stress_Pa" in res else "") + ".",
+              f"- right ends (last {cfg.right_band:g} m of the midline): max difference between the plates of "
+              f"the fully constrained thermal stress {diff / 1e6:.4g} MPa (peak {peak / 1e6:.4g} MPa), of the "
+              f"von Mises stress {res['right_end_max_von_mises_difference_Pa'] / 1e6:.4g} MPa (peak "
+              f"{res['right_end_max_von_mises_stress_Pa'] / 1e6:.4g} MPa) (paper: identical)", "",
               "## Fields (particles at their initial positions; bare left, insulated right)", ""]
     for p in files[1:]:
         lines += [f"![{p.stem}](plots/{p.name})", ""]
     report = out_dir / "report.md"
     atomic_write_text(report, "\n".join(lines) + "\n")
     files.append(report)
-    inputs = [input_record(Path(getattr(cfg, k)) / "summary.json", s, 1)
+    from mdsph.artefacts import SCHEMA_VERSIONS
+
+    inputs = [input_record(Path(getattr(cfg, k)) / "summary.json", s, SCHEMA_VERSIONS[s])
               for k, s in (("bare", "mdsph.simulate"), ("insulated", "mdsph.simulate"),
                            ("fdm_bare", "mdsph.fdm"), ("fdm_insulated", "mdsph.fdm"))]
     res.pop("_materials")

@@ -1,13 +1,21 @@
 """Particle output: H5MD trajectory (h5py), one VTU per output time (meshio) and a ParaView
 ``.pvd`` collection.
 
-H5MD layout (https://www.nongnu.org/h5md/, version 1.1)::
+H5MD layout (https://www.nongnu.org/h5md/, version 1.1; mdsph layout 2)::
 
-    /h5md                       attrs version=[1,1]; author/, creator/ subgroups
-    /particles/all/box          attrs dimension, boundary=["none", ...]; edges
-    /particles/all/<field>/{step,time,value}   value: (frames, N[, dim])
+    /h5md                       attrs version=[1,1]; author/, creator/; modules/units (version [1,0], SI)
+    /particles/all/box          attrs dimension, boundary=["none", ...]; edges, offset [m]
+    /particles/all/<field>/{step,time,value}   time-dependent: step = integration step,
+                                time [s] (attr unit), value (frames, N[, dim]) with attr unit
+    /particles/all/<static>     time-independent fields as plain datasets (attr unit):
+                                initial_position, material_id, body_id, fixed_temperature, ...
     /observables/probes/<probe>/{indices,s,<field>/{step,time,value}}
-    /parameters                 attrs: scene name, dx, h, ...
+    /observables/energy/<term>/{step,time,value}
+    /parameters                 attrs: scene name, dx, h, ..., mdsph_layout = 2
+
+Every element's ``value`` (or static dataset) carries a ``unit`` attribute (H5MD units
+module, SI; "1" for dimensionless numbers, ids and flags); ``stress`` carries ``components``
+(the order of its columns, VTK's: xx, yy, zz, xy, yz, xz).
 
 The file is written under a temporary name and renamed into place when closed, so a crash
 never leaves a half-written ``particles.h5`` where a good one stood.
@@ -27,19 +35,78 @@ from mdsph.artefacts import atomic_path, atomic_write_text
 from mdsph.safeio import ensure_room, ensure_subdir, safe_subpath
 
 
+#: layout version of particles.h5 (bump with SCHEMA_VERSIONS["mdsph.simulate"])
+LAYOUT_VERSION = 2
+
+#: SI unit of each field by name (H5MD units module syntax); "1": dimensionless, ids, flags.
+#: Extensive per-particle quantities are per unit depth in 2D (m^2, kg/m) and per unit area in 1D.
+_UNITS = {"position": "m", "initial_position": "m", "displacement": "m", "velocity": "m s-1",
+          "temperature": "K", "density": "kg m-3", "stress": "Pa", "von_mises_stress": "Pa",
+          "principal_stress": "Pa", "constrained_thermal_stress": "Pa", "pressure": "Pa",
+          "thermal_strain": "1", "equivalent_plastic_strain": "1", "plastic": "1", "material_id": "1",
+          "body_id": "1", "fixed_temperature": "1", "mechanical": "1", "relative_residual": "1",
+          "indices": "1", "s": "m"}
+_EXTENSIVE = {"thermal_volume": {3: "m3", 2: "m2", 1: "m"}, "thermal_mass": {3: "kg", 2: "kg m-1", 1: "kg m-2"}}
+_ENERGY = {3: "J", 2: "J m-1", 1: "J m-2"}
+
+
+def field_unit(name: str, dim: int) -> str:
+    """The unit string of field/observable ``name`` in a ``dim``-dimensional scene; KeyError
+    for a name with no known unit (so nothing is written without one)."""
+    if name in _UNITS:
+        return _UNITS[name]
+    if name in _EXTENSIVE:
+        return _EXTENSIVE[name][dim]
+    if name.endswith("_J") or name in ("kinetic", "strain"):
+        return _ENERGY[dim]
+    raise KeyError(f"no unit known for output field '{name}' (add it to sphsolver.output._UNITS)")
+
+
+#: column order of the stored ``stress`` per dimension (VTK's symmetric-tensor order, truncated)
+STRESS_COMPONENTS = {1: ["xx", "yy", "zz"], 2: ["xx", "yy", "zz", "xy"],
+                     3: ["xx", "yy", "zz", "xy", "yz", "xz"]}
+_TENSOR_INDEX = {"xx": (0, 0), "yy": (1, 1), "zz": (2, 2), "xy": (0, 1), "yz": (1, 2), "xz": (0, 2)}
+
+
+def stress_pairs(dim: int) -> list[tuple[int, int]]:
+    """(row, column) of each stored stress component of a ``dim``-dimensional scene."""
+    return [_TENSOR_INDEX[c] for c in STRESS_COMPONENTS[dim]]
+
+
+def unit_suffix(unit: str) -> str:
+    """A field-name suffix for ``unit``: "K" -> "K", "m s-1" -> "m_per_s", "kg m-3" -> "kg_per_m3",
+    "1" (dimensionless) -> ""."""
+    import re
+
+    if unit == "1":
+        return ""
+    pos, neg = [], []
+    for tok in unit.split():
+        m = re.fullmatch(r"([A-Za-z]+)(-?\d+)?", tok)
+        base, e = m.group(1), int(m.group(2) or 1)
+        (pos if e > 0 else neg).append(base + (str(abs(e)) if abs(e) != 1 else ""))
+    return "_".join(pos) + ("_per_" + "_".join(neg) if neg else "")
+
+
+def _str(s: str):
+    return np.bytes_(s.encode())
+
+
 class ResumeMismatch(Exception):
     """The partial trajectory does not hold the frames the checkpoint says were written."""
 
 
 class H5MDWriter:
     def __init__(self, path: Path, dim: int, n: int, box_lo, box_hi, parameters: dict,
-                 resume_frames: int | None = None):
+                 resume_frames: int | None = None, element_attrs: dict[str, dict] | None = None):
         self.path = Path(path)
         out = self.path.parent
         safe_subpath(out, self.path.name)
         self.tmp = safe_subpath(out, f".{self.path.name}.partial")
         self.n = n
         self.dim = dim
+        #: extra attributes of an element's value dataset (e.g. stress: components)
+        self.element_attrs = element_attrs or {}
         if resume_frames is not None:
             if not self.tmp.exists() and self.path.exists() and not self.path.is_symlink():
                 os.replace(self.path, self.tmp)       # interrupted after the trajectory was closed
@@ -66,15 +133,19 @@ class H5MDWriter:
         c = h5.create_group("creator")
         c.attrs["name"] = "mdsph"
         c.attrs["version"] = __version__
+        units = h5.create_group("modules/units")
+        units.attrs["version"] = np.array([1, 0], dtype=np.int32)
+        units.attrs["system"] = _str("SI")
         part = self.f.create_group("particles/all")
         box = part.create_group("box")
         box.attrs["dimension"] = np.int32(dim)
         box.attrs["boundary"] = np.array(["none"] * dim, dtype="S8")
-        box.create_dataset("edges", data=np.asarray(box_hi) - np.asarray(box_lo))
-        box.create_dataset("offset", data=np.asarray(box_lo))
+        box.create_dataset("edges", data=np.asarray(box_hi) - np.asarray(box_lo)).attrs["unit"] = _str("m")
+        box.create_dataset("offset", data=np.asarray(box_lo)).attrs["unit"] = _str("m")
         par = self.f.create_group("parameters")
         for k, v in parameters.items():
             par.attrs[k] = v
+        par.attrs["mdsph_layout"] = np.int32(LAYOUT_VERSION)
 
     def _truncate(self, frames: int):
         """Drop frames written after the checkpoint being resumed (they will be rewritten);
@@ -106,13 +177,30 @@ class H5MDWriter:
     def _series(self, group: h5py.Group, name: str, shape_tail: tuple, dtype):
         if name in group:
             return group[name]
+        unit = field_unit(name, self.dim)
         g = group.create_group(name)
         g.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64)
-        g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64)
-        g.create_dataset("value", shape=(0, *shape_tail), maxshape=(None, *shape_tail), dtype=dtype,
-                         chunks=(1, *shape_tail) if shape_tail else True, compression="gzip",
-                         compression_opts=1)
+        g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64).attrs["unit"] = _str("s")
+        v = g.create_dataset("value", shape=(0, *shape_tail), maxshape=(None, *shape_tail), dtype=dtype,
+                             chunks=(1, *shape_tail) if shape_tail else True, compression="gzip",
+                             compression_opts=1)
+        v.attrs["unit"] = _str(unit)
+        for k, a in self.element_attrs.get(name, {}).items():
+            v.attrs[k] = a
         return g
+
+    def write_static(self, fields: dict[str, np.ndarray]) -> None:
+        """Time-independent fields as plain datasets under particles/all (written once; on a
+        resume they are there already and must be unchanged)."""
+        part = self.f["particles/all"]
+        for name, arr in fields.items():
+            arr = np.asarray(arr)
+            if name in part:
+                if not (isinstance(part[name], h5py.Dataset) and np.array_equal(part[name][()], arr)):
+                    raise ResumeMismatch(f"particles/all/{name}: differs from this run's")
+                continue
+            ds = part.create_dataset(name, data=arr)
+            ds.attrs["unit"] = _str(field_unit(name, self.dim))
 
     def _append(self, g: h5py.Group, step: int, time: float, value: np.ndarray):
         k = g["step"].shape[0]
@@ -135,9 +223,8 @@ class H5MDWriter:
                     fields: dict[str, np.ndarray]):
         grp = self.f.require_group(f"observables/probes/{name}")
         if "indices" not in grp:
-            grp.create_dataset("indices", data=indices)
-            grp.create_dataset("s", data=s)
-            grp["s"].attrs["unit"] = "m"
+            grp.create_dataset("indices", data=indices).attrs["unit"] = _str("1")
+            grp.create_dataset("s", data=s).attrs["unit"] = _str("m")
         for fname, arr in fields.items():
             arr = np.asarray(arr)[indices]
             g = self._series(grp, fname, arr.shape, arr.dtype)
@@ -197,7 +284,16 @@ def canonical_copy(src: Path, dst: Path) -> None:
 
 
 class VTUSeries:
-    """One ``.vtu`` per output time (vertex cells, point data) plus the ``.pvd`` index."""
+    """One ``.vtu`` per output time (vertex cells, point data) plus the ``.pvd`` index.
+
+    Points are the particles' reference (initial) positions; a coupled run's ``displacement``
+    moves them to the deformed shape (ParaView: Warp By Vector, scale 1, once). Field names end
+    in their SI unit (``temperature_K``, ``velocity_m_per_s``; none for dimensionless ones).
+    ``stress_Pa`` is the full symmetric tensor, 6 components in VTK's order XX, YY, ZZ, XY, YZ,
+    XZ (named; the components a 1D/2D scene does not have are 0), so ParaView's tensor filters
+    take it; ``principal_stress_Pa`` holds its eigenvalues (max, mid, min) beside
+    ``von_mises_stress_Pa``.
+    """
 
     def __init__(self, out_dir: Path, name: str, resume_times: list[float] | None = None):
         self.dir = ensure_subdir(out_dir, "vtu")
@@ -207,24 +303,41 @@ class VTUSeries:
         for k, t in enumerate(resume_times or []):
             self.entries.append((t, f"vtu/{name}_{k:04d}.vtu"))
 
-    def write(self, index: int, time: float, x: np.ndarray, fields: dict[str, np.ndarray]):
-        n, dim = x.shape
+    def write(self, index: int, time: float, x: np.ndarray, fields: dict[str, np.ndarray], dim: int | None = None):
+        n, xdim = x.shape
+        dim = dim or xdim
         pts = np.zeros((n, 3))
-        pts[:, :dim] = x
+        pts[:, :xdim] = x
         point_data = {}
+        names = {}
         for k, v in fields.items():
             v = np.asarray(v)
-            if v.ndim == 2 and v.shape[1] < 3 and v.shape[1] == dim:
+            unit = field_unit(k, dim)
+            key = f"{k}_{unit_suffix(unit)}" if unit != "1" else k
+            if k == "stress":
+                full = np.zeros((n, 3, 3))
+                for c, (a, b) in enumerate(stress_pairs(dim)):
+                    full[:, a, b] = full[:, b, a] = v[:, c]
+                point_data[key] = np.stack([full[:, a, b] for a, b in (_TENSOR_INDEX[c] for c in
+                                                                       STRESS_COMPONENTS[3])], axis=1)
+                names[key] = ["XX", "YY", "ZZ", "XY", "YZ", "XZ"]
+                pkey = f"principal_stress_{unit_suffix(unit)}"
+                point_data[pkey] = np.linalg.eigvalsh(full)[:, ::-1].copy()
+                names[pkey] = ["max", "mid", "min"]
+                continue
+            if v.ndim == 2 and v.shape[1] < 3 and v.shape[1] == xdim:
                 pad = np.zeros((n, 3))
-                pad[:, :dim] = v
+                pad[:, :xdim] = v
                 v = pad
+                names[key] = ["X", "Y", "Z"]
             if v.dtype == bool:
                 v = v.astype(np.int8)
-            point_data[k] = v
+            point_data[key] = v
         mesh = meshio.Mesh(pts, [("vertex", np.arange(n).reshape(-1, 1))], point_data=point_data)
         fname = f"{self.name}_{index:04d}.vtu"
         with atomic_path(safe_subpath(self.dir, fname)) as tmp:
             meshio.write(tmp, mesh, file_format="vtu")
+            _name_components(tmp, names)
         self.entries.append((time, f"vtu/{fname}"))
         self._write_pvd()
 
@@ -236,3 +349,18 @@ class VTUSeries:
             lines.append(f'    <DataSet timestep="{t:.9g}" group="" part="0" file={quoteattr(f)}/>')
         lines += ["  </Collection>", "</VTKFile>", ""]
         atomic_write_text(self.pvd, "\n".join(lines))
+
+
+def _name_components(path: Path, names: dict[str, list[str]]) -> None:
+    """Add VTK's ComponentName<i> attributes to the named point-data arrays of a .vtu meshio
+    wrote (meshio has no API for them; ParaView shows them in its array menus)."""
+    if not names:
+        return
+    text = Path(path).read_bytes()
+    for key, comps in names.items():
+        tag = f'Name="{key}"'.encode()
+        extra = " ".join(f'ComponentName{i}="{c}"' for i, c in enumerate(comps)).encode()
+        if text.count(tag) != 1:
+            raise RuntimeError(f"{path}: expected one DataArray named {key}")
+        text = text.replace(tag, tag + b" " + extra, 1)
+    Path(path).write_bytes(text)

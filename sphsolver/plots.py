@@ -13,9 +13,11 @@ from mdsph.artefacts import atomic_path  # noqa: E402
 
 LABELS = {
     "temperature": ("temperature", "K"),
-    "thermal_stress": ("thermal stress $-3K\\alpha(T-T_0)$", "Pa"),
-    "thermal_strain": ("thermal strain $\\alpha(T-T_0)$", "-"),
+    "constrained_thermal_stress": ("fully constrained thermal stress $-3\\,K\\,\\alpha\\,(T-T_0)$", "Pa"),
+    "thermal_strain": ("thermal strain $\\alpha\\,(T-T_0)$", "-"),
     "displacement": ("displacement $u_x$", "m"),
+    "displacement_magnitude": ("displacement magnitude $|u|$", "m"),
+    "von_mises_stress": ("von Mises stress (mechanical)", "Pa"),
 }
 
 
@@ -39,16 +41,39 @@ def probe_profiles(path: Path, title: str, coord_label: str, s: np.ndarray, time
     plt.close(fig)
 
 
-def field_snapshot(path: Path, x: np.ndarray, values: np.ndarray, title: str, field: str):
+def marker_sizes(ax, x: np.ndarray, spacing: np.ndarray) -> np.ndarray:
+    """Scatter marker areas [pt^2] that make each particle a square of its own spacing (so two
+    lattices of different dx both fill the plane); call after the axes' limits and aspect are set."""
+    fig = ax.figure
+    fig.canvas.draw()
+    bbox = ax.get_window_extent()
+    x0, x1 = ax.get_xlim()
+    pts_per_m = bbox.width / fig.dpi * 72.0 / max(abs(x1 - x0), 1e-300)
+    return (np.asarray(spacing) * pts_per_m) ** 2
+
+
+def scatter_field(ax, x: np.ndarray, values: np.ndarray, spacing: np.ndarray | None, **kw):
+    """Particles at ``x`` as squares of side ``spacing`` [m] coloured by ``values``."""
+    pad = float(np.max(spacing)) if spacing is not None else 0.0
+    ax.set_xlim(x[:, 0].min() - pad, x[:, 0].max() + pad)
+    ax.set_ylim(x[:, 1].min() - pad, x[:, 1].max() + pad)
+    ax.set_aspect("equal")
+    size = marker_sizes(ax, x, spacing) if spacing is not None else 4.0
+    return ax.scatter(x[:, 0], x[:, 1], c=values, s=size, marker="s", linewidths=0, **kw)
+
+
+def field_snapshot(path: Path, x: np.ndarray, values: np.ndarray, title: str, field: str,
+                   spacing: np.ndarray | None = None):
     fig, ax = plt.subplots(figsize=(7, 3.2), constrained_layout=True)
+    name, unit = LABELS.get(field, (field, ""))
     if x.shape[1] == 1:
         ax.plot(x[:, 0], values, ".")
+        ax.set_ylabel(f"{name} [{unit}]")
     else:
-        sc = ax.scatter(x[:, 0], x[:, 1], c=values, s=4, cmap="inferno", linewidths=0)
-        name, unit = LABELS.get(field, (field, ""))
+        sc = scatter_field(ax, x, values, spacing, cmap="inferno")
         fig.colorbar(sc, ax=ax, label=f"{name} [{unit}]")
-        ax.set_aspect("equal")
-    ax.set_title(title)
+        ax.set_ylabel("y [m]")
+    ax.set_title(title, fontsize=9, wrap=True)
     ax.set_xlabel("x [m]")
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=130, format="png")

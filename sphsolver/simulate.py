@@ -25,7 +25,7 @@ from . import _threads
 from ._threads import set_threads
 from .analytical import slab_series
 from .kernels.heat import explicit_heat_steps_ledger
-from .output import H5MDWriter, ResumeMismatch, VTUSeries
+from .output import STRESS_COMPONENTS, H5MDWriter, ResumeMismatch, VTUSeries
 from .particles import ParticleSet, build_particles
 from .scene import Scene
 from .thermal import build_thermal_operator, check_state, output_schedule, run_implicit
@@ -38,7 +38,7 @@ def derived_fields(ps: ParticleSet, T: np.ndarray) -> dict[str, np.ndarray]:
     if has_mech.any():
         dT = T - ps.T_ref
         out["thermal_strain"] = np.where(np.isfinite(ps.alpha), ps.alpha * dT, 0.0)
-        out["thermal_stress"] = np.where(has_mech, -3.0 * ps.bulk_modulus * ps.alpha * dT, 0.0)
+        out["constrained_thermal_stress"] = np.where(has_mech, -3.0 * ps.bulk_modulus * ps.alpha * dT, 0.0)
     return out
 
 
@@ -53,7 +53,7 @@ def reference_solution(scene: Scene, ps: ParticleSet, idx: np.ndarray, t: float)
     out = {"temperature": T}
     K, alpha = mat.bulk_modulus, mat.get("thermal_expansion")
     if K is not None and alpha is not None:
-        out["thermal_stress"] = -3.0 * K * alpha * (T - ps.T_ref[idx])
+        out["constrained_thermal_stress"] = -3.0 * K * alpha * (T - ps.T_ref[idx])
         out["thermal_strain"] = alpha * (T - ps.T_ref[idx])
     return out
 
@@ -78,7 +78,7 @@ class SceneRun:
     """Output and checkpoint bookkeeping shared by the thermal and the coupled drivers."""
 
     def __init__(self, scene: Scene, ps: ParticleSet, out_dir: Path, parameters: dict, *,
-                 resume: bool, quiet: bool):
+                 resume: bool, quiet: bool, static: dict | None = None):
         self.scene, self.ps, self.out_dir, self.quiet = scene, ps, Path(out_dir), quiet
         self.digest = ckpt.scene_digest(scene)
         self.state = ckpt.load(self.out_dir, self.digest) if resume else None
@@ -87,16 +87,25 @@ class SceneRun:
         frames = self.state[0]["frames_written"] if self.state else None
         times = self.state[0]["frame_times"] if self.state else None
         lo, hi = ps.x.min(axis=0), ps.x.max(axis=0)
+        self.static = dict(static or {})
+        attrs = {"stress": {"components": np.array(STRESS_COMPONENTS[ps.dim], dtype="S2")}}
         try:
             self.h5 = H5MDWriter(self.out_dir / "particles.h5", ps.dim, ps.n, lo, hi, parameters,
-                                 resume_frames=frames)
+                                 resume_frames=frames, element_attrs=attrs)
+            try:
+                self.h5.write_static(self.static)
+            except BaseException:
+                self.h5.f.close()
+                raise
         except ResumeMismatch as exc:
             # the trajectory does not hold what the checkpoint promises (e.g. killed mid-write):
             # start over; the integrators are deterministic, so the result is the same
             info(f"[yellow]cannot resume[/] ({exc}); starting {scene.name} over", quiet)
             self.state, frames, times = None, None, None
             ckpt.remove(self.out_dir)
-            self.h5 = H5MDWriter(self.out_dir / "particles.h5", ps.dim, ps.n, lo, hi, parameters)
+            self.h5 = H5MDWriter(self.out_dir / "particles.h5", ps.dim, ps.n, lo, hi, parameters,
+                                 element_attrs=attrs)
+            self.h5.write_static(self.static)
         self.vtu = VTUSeries(self.out_dir, scene.name, resume_times=times) if scene.output_vtu else None
         self.frame_times: list[float] = list(times or [])
         self.clock = ckpt.Clock(scene.checkpoint_interval_s)
@@ -112,15 +121,19 @@ class SceneRun:
     def resumed_arrays(self) -> dict | None:
         return self.state[1] if self.state else None
 
-    def write_output(self, k: int, t: float, position: np.ndarray, fields: dict, static: dict,
+    def write_output(self, k: int, step: int, t: float, position: np.ndarray, fields: dict,
                      observables: dict | None = None):
-        self.h5.write_frame(k, t, {"position": position, **static, **fields})
+        """Output ``k`` at integration step ``step``, time ``t`` [s]: the time-dependent fields
+        (the static ones went in once, at the start); VTU points at the reference positions."""
+        self.h5.write_frame(step, t, {"position": position, **fields})
         for name, (idx, s) in self.ps.probes.items():
-            self.h5.write_probe(name, idx, s, k, t, fields)
+            self.h5.write_probe(name, idx, s, step, t, fields)
         for path, val in (observables or {}).items():
-            self.h5.write_series(f"observables/{path}", k, t, val)
+            self.h5.write_series(f"observables/{path}", step, t, val)
         if self.vtu is not None:
-            self.vtu.write(k, t, position, {**{a: b for a, b in static.items() if a != "position"}, **fields})
+            self.vtu.write(k, t, self.ps.x, {**{a: b for a, b in self.static.items()
+                                                 if a not in ("position", "initial_position")}, **fields},
+                           dim=self.ps.dim)
         self.h5.flush()
         self.frame_times.append(t)
 
@@ -241,16 +254,16 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
 
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,
                                         "laplacian": scene.numerics.laplacian, "integrator": tc.integrator},
-                   resume=resume and tc.integrator == "explicit", quiet=quiet)
-    static = {"material_id": ps.material_id, "body_id": ps.body_id,
-              "fixed_temperature": ps.fixed.astype(np.int8),
-              "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume}
+                   resume=resume and tc.integrator == "explicit", quiet=quiet,
+                   static={"initial_position": ps.x, "material_id": ps.material_id, "body_id": ps.body_id,
+                           "fixed_temperature": ps.fixed.astype(np.int8),
+                           "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume})
     ledger = {"boundary_J": 0.0}
     e0 = op.thermal_energy(ps.T_init)
 
-    def on_output(k: int, t: float, T: np.ndarray):
+    def on_output(k: int, t: float, T: np.ndarray, step: int = 0):
         bal = energy_balance(op, T, e0, ledger["boundary_J"], t)
-        run.write_output(k, t, ps.x, derived_fields(ps, T), static,
+        run.write_output(k, step, t, ps.x, derived_fields(ps, T),
                          observables={f"energy/{key}": val for key, val in bal.items() if key != "time_s"})
 
     t_int0 = _time.perf_counter()
@@ -258,17 +271,24 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     ok = interrupted = False
     try:
         with signals.deferred(), \
-                progress_bar(f"simulate {scene.name}", total=float(scene.time.end), quiet=quiet) as bar:
+                progress_bar(f"simulate {scene.name}", total=float(scene.time.end), quiet=quiet, unit="s") as bar:
             if tc.integrator == "explicit":
                 stats = _explicit_with_checkpoints(op, ps, times, dt_max, run, on_output, (bounds, src_rate),
                                                    scene.numerics.chunk_steps, bar, ledger)
                 T = stats.pop("T")
             else:
+                done = [0]            # run_implicit reports once per step: count them for `step`
+
+                def on_step(t):
+                    done[0] += 1
+                    bar.update(completed=t, step=done[0])
+                    signals.check()
+
                 stats = run_implicit(op, ps.T_init.copy(), times, scheme=tc.implicit_scheme, dt=dt_max,
-                                     steps_per_output=tc.implicit_steps_per_output, on_output=on_output,
+                                     steps_per_output=tc.implicit_steps_per_output,
+                                     on_output=lambda k, t, T_: on_output(k, t, T_, step=done[0]),
                                      x=ps.x, bounds=None if scene.heat_sources else bounds,
-                                     on_progress=lambda t: (bar.update(completed=t), signals.check()),
-                                     ledger=ledger)
+                                     on_progress=on_step, ledger=ledger)
                 T = stats.pop("T")
         ok = True
     except (KeyboardInterrupt, SystemError) as exc:
@@ -388,14 +408,14 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
                 step += m
                 steps_here += m
                 check_state(T, step, t_prev + done * dt, ps.x, _band(bounds, t_prev + done * dt))
-                bar.update(completed=t_prev + done * dt)
+                bar.update(completed=t_prev + done * dt, step=step)
                 signals.check()              # a SIGINT/SIGTERM is raised here, between chunks
                 if done < nsteps:
                     run.checkpoint({"t": t_prev + done * dt, "interval": k, "done": done, "step": step,
                                     "boundary_J": ledger["boundary_J"]}, {"T": T})
         if k < len(run.frame_times):
             continue
-        on_output(k, t_out, T)
+        on_output(k, t_out, T, step=step)
         run.checkpoint({"t": t_out, "interval": k + 1, "done": 0, "step": step,
                         "boundary_J": ledger["boundary_J"]}, {"T": T}, force=True)
     return {"steps": step, "steps_this_process": steps_here, "T": T}

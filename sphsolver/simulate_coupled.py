@@ -16,21 +16,21 @@ from ._threads import set_threads
 from .cost import check_size, check_steps, estimate_particles
 from .coupled import CoupledRunner, energies, initial_state, mechanical_limit, run_coupled
 from .kernels.solid import von_mises
+from .output import stress_pairs
 from .particles import build_particles
 from .scene import Scene
 from .simulate import (SceneRun, _seconds_since_process_start, make_plots, material_inputs,
                        probe_history, reference_errors)
 from .thermal import build_thermal_operator, output_schedule
 
-VOIGT = {1: [(0, 0), (1, 1), (2, 2)], 2: [(0, 0), (1, 1), (2, 2), (0, 1)],
-         3: [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]}
-
-
 def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
+    """The time-dependent fields of one output. ``stress`` is the mechanical (Cauchy) stress,
+    columns in ``output.STRESS_COMPONENTS[dim]`` order (VTK's); ``constrained_thermal_stress``
+    is -3 K alpha (T - T0), the stress a fully constrained body would carry (not the stress of
+    this run: compare ``stress`` / ``von_mises_stress``)."""
     dim = ps.dim
     sig = runner.sigma
-    comps = VOIGT[dim]
-    stress = np.stack([sig[:, a, b] for a, b in comps], axis=1)
+    stress = np.stack([sig[:, a, b] for a, b in stress_pairs(dim)], axis=1)
     vm = np.array([von_mises(st.S[i]) for i in range(ps.n)]) if ps.n < 2000 else _vm(st.S)
     return {
         "temperature": st.T.copy(),
@@ -39,7 +39,7 @@ def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
         "density": st.rho.copy(),
         "stress": stress,
         "von_mises_stress": np.where(ps.mech, vm, 0.0),
-        "thermal_stress": runner.sigma_th.copy(),
+        "constrained_thermal_stress": runner.sigma_th.copy(),
         "thermal_strain": ps.alpha * (st.T - ps.T_ref),
         "pressure": runner.p.copy(),
         "plastic": st.plastic.copy(),
@@ -78,17 +78,17 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,
                                         "laplacian": scene.numerics.laplacian,
                                         "physics": ",".join(scene.physics), "plane": plane},
-                   resume=resume, quiet=quiet)
-    static = {"initial_position": ps.x, "material_id": ps.material_id, "body_id": ps.body_id,
-              "fixed_temperature": ps.fixed.astype(np.int8), "mechanical": ps.mech.astype(np.int8),
-              "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume}
+                   resume=resume, quiet=quiet,
+                   static={"initial_position": ps.x, "material_id": ps.material_id, "body_id": ps.body_id,
+                           "fixed_temperature": ps.fixed.astype(np.int8), "mechanical": ps.mech.astype(np.int8),
+                           "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume})
 
     def on_output(k, t, state):
         v_sync = runner.synchronized_velocity(state)
         runner.stresses(state)
         fields = coupled_fields(ps, state, runner, v_sync)
         en = energies(ps, state, runner.mass, runner.p, runner.sigma_th, v_sync)
-        run.write_output(k, t, state.x[:, :ps.dim], fields, static,
+        run.write_output(k, state.step, t, state.x[:, :ps.dim], fields,
                          {"energy/kinetic": en["kinetic_J"], "energy/strain": en["strain_J"]})
 
     t_int0 = _time.perf_counter()
@@ -96,9 +96,10 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     ok = interrupted = False
     try:
         with signals.deferred(), \
-                progress_bar(f"simulate {scene.name} (TMC-SPH)", total=float(scene.time.end), quiet=quiet) as bar:
+                progress_bar(f"simulate {scene.name} (TMC-SPH)", total=float(scene.time.end), quiet=quiet, unit="s",
+                             poll=lambda: {"completed": st.t, "step": st.step}) as bar:
             stats = run_coupled(runner, st, times, dt_user, scene.numerics.cfl, scene.time.force_dt, on_output,
-                                on_progress=lambda t: (bar.update(completed=t), signals.check()), chunk=scene.numerics.chunk_steps,
+                                on_progress=lambda t: (bar.update(completed=t, step=st.step), signals.check()), chunk=scene.numerics.chunk_steps,
                                 where=str(scene_path), resume=run.state,
                                 on_checkpoint=lambda meta, arrays, force: run.checkpoint(meta, arrays, force),
                                 frames_written=len(run.frame_times))
@@ -171,16 +172,18 @@ def read_energies(h5path: Path) -> list[dict]:
 
 
 def field_snapshots(scene, h5path: Path, out_dir: Path) -> list[Path]:
-    """Displacement magnitude and temperature fields at each output time, particles drawn at
-    their initial positions (as the paper's figures)."""
+    """Displacement magnitude fields at each output time, particles drawn at their initial
+    positions (as the paper's figures), each a square of its own spacing."""
     import h5py
 
     files = []
     with h5py.File(h5path, "r") as f:
         part = f["particles/all"]
-        if "displacement" not in part or part["initial_position/value"].shape[-1] < 2:
+        if "displacement" not in part or part["initial_position"].shape[-1] < 2:
             return files
-        x0 = part["initial_position/value"][0]
+        x0 = part["initial_position"][()]
+        dim = x0.shape[1]
+        spacing = part["thermal_volume"][()] ** (1.0 / dim) if "thermal_volume" in part else None
         times = part["displacement/time"][...]
         for k, t in enumerate(times):
             if t <= 0:
@@ -190,7 +193,8 @@ def field_snapshots(scene, h5path: Path, out_dir: Path) -> list[Path]:
             from . import plots
 
             plots.field_snapshot(path, x0, np.linalg.norm(u, axis=1),
-                                 f"{scene.name}: |u| at t = {t:g} s (initial positions)", "displacement")
+                                 f"{scene.name}: displacement magnitude |u| at t = {t:g} s (initial positions)",
+                                 "displacement_magnitude", spacing=spacing)
             files.append(path)
     return files
 

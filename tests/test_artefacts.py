@@ -39,11 +39,24 @@ def test_read_artefact_checks(tmp_path):
         read_artefact(p, "mdsph.simulate")
     with pytest.raises(ArtefactError, match="not found"):
         read_artefact(tmp_path / "nothing", "mdsph.simulate")
-    doc["schema_version"] = 1
+    doc["schema_version"] = SCHEMA_VERSIONS["mdsph.simulate"]
     doc["status"] = "unstable"
     p.write_text(json.dumps(doc))
     with pytest.raises(ArtefactError, match="unfinished run"):
         read_artefact(p, "mdsph.simulate")
+
+
+def test_old_simulate_layout_is_refused_with_the_reason(tmp_path):
+    """A simulate run of layout 1 (H5MD step = output index, no units) is not misread."""
+    p = _summary(tmp_path)
+    doc = json.loads(p.read_text())
+    doc["schema_version"] = 1
+    p.write_text(json.dumps(doc))
+    with pytest.raises(ArtefactError, match="written by an older mdsph.*step = output index.*re-run"):
+        read_artefact(tmp_path, "mdsph.simulate")
+    doc["schema_version"] = SCHEMA_VERSIONS["mdsph.simulate"]
+    p.write_text(json.dumps(doc))
+    assert read_artefact(tmp_path, "mdsph.simulate")["schema_version"] == 2
 
 
 def test_nonfinite_numbers_stay_valid_json(tmp_path):

@@ -23,7 +23,7 @@ def test_simulate_writes_h5md_vtu_pvd_and_summary(plate_scene, tmp_path):
     r = run_mdsph("simulate", cfg, "--out", out, "--quiet", "--set", "time.dt_fraction=0.25")
     assert r.returncode == 0, r.stderr
     s = read_summary(out)
-    assert s["schema"] == "mdsph.simulate" and s["schema_version"] == 1 and s["status"] == "complete"
+    assert s["schema"] == "mdsph.simulate" and s["schema_version"] == 2 and s["status"] == "complete"
     assert s["config"]["time"]["dt_fraction"] == 0.25          # the override is recorded
     assert s["code_version"] and s["config_path"] == str(cfg)
     n = s["results"]["particles"]
@@ -34,7 +34,7 @@ def test_simulate_writes_h5md_vtu_pvd_and_summary(plate_scene, tmp_path):
         np.testing.assert_allclose(T["time"][...], [0.0, 5.0, 10.0, 20.0])
         assert T["value"].shape == (4, n)
         assert f["particles/all/position/value"].shape == (4, n, 2)
-        assert "thermal_stress" in f["particles/all"]
+        assert "constrained_thermal_stress" in f["particles/all"]
         mid = f["observables/probes/midline"]
         assert mid["temperature/value"].shape[0] == 4
         stored = {e["path"] for e in s["files"]}
@@ -44,9 +44,9 @@ def test_simulate_writes_h5md_vtu_pvd_and_summary(plate_scene, tmp_path):
     assert len(files) == 4
     mesh = meshio.read(out / files[-1])
     assert mesh.points.shape == (n, 3)
-    assert {"temperature", "thermal_stress", "material_id"} <= set(mesh.point_data)
+    assert {"temperature_K", "constrained_thermal_stress_Pa", "material_id"} <= set(mesh.point_data)
     with h5py.File(out / "particles.h5") as f:
-        np.testing.assert_allclose(mesh.point_data["temperature"], f["particles/all/temperature/value"][-1])
+        np.testing.assert_allclose(mesh.point_data["temperature_K"], f["particles/all/temperature/value"][-1])
     assert (out / "plots" / "midline_temperature.png").stat().st_size > 1000
     # a finished run is not overwritten without --force
     again = run_mdsph("simulate", cfg, "--out", out, "--quiet")

@@ -53,13 +53,25 @@ def test_the_papers_statements(study):
     res = json.loads((study / "report" / "summary.json").read_text())["results"]
     # insulation: the aluminium next to the polyimide has not felt the hot side (nor, at 10 s,
     # the cold front from the far end): far below 5 kPa of thermal stress
-    assert res["insulated_interface_band_max_abs_thermal_stress_Pa"] < 5e3
-    # bare plate hot end: 3 K alpha (500 - T0), K = E/(3(1 - 2 nu)) from the aluminium card
+    assert res["insulated_interface_band_max_abs_constrained_thermal_stress_Pa"] < 5e3
+    # ... compared with the same expression of the FDM temperature (the reference), which the
+    # report prints beside it
     K = 68.3e9 / (3 * (1 - 2 * 0.34))
-    assert res["bare_hot_end_abs_thermal_stress_Pa"] == pytest.approx(3 * K * 23.5e-6 * (500 - 404), rel=0.02)
+    xf, Tf = fdm_profile(study / "fdm_aluminium_polyimide_bar_fine", 10.0)
+    band = (xf >= 0.05) & (xf <= 0.06)
+    expected = np.max(np.abs(3 * K * 23.5e-6 * (Tf[band] - 404.0)))
+    assert res["insulated_interface_band_fdm_constrained_thermal_stress_Pa"] == pytest.approx(expected, rel=0.02)
+    # bare plate hot end: 3 K alpha (500 - T0), K = E/(3(1 - 2 nu)) from the aluminium card
+    assert res["bare_hot_end_abs_constrained_thermal_stress_Pa"] == pytest.approx(3 * K * 23.5e-6 * (500 - 404),
+                                                                                  rel=0.02)
+    # the free plate's mechanical stress is far below the fully constrained estimate
+    assert 0 < res["bare_hot_end_von_mises_stress_Pa"] < 0.5 * res["bare_hot_end_abs_constrained_thermal_stress_Pa"]
     # right ends agree (1% of the peak there: same grid, the insulation does not reach them)
-    assert res["right_end_max_thermal_stress_difference_Pa"] <= 0.01 * res["right_end_max_abs_thermal_stress_Pa"]
-    assert (study / "report" / "report.md").read_text().count("![") >= 4
+    assert res["right_end_max_constrained_thermal_stress_difference_Pa"] <= \
+        0.01 * res["right_end_max_abs_constrained_thermal_stress_Pa"]
+    text = (study / "report" / "report.md").read_text()
+    assert text.count("![") >= 5 and "from the FDM temperature" in text and "von Mises" in text
+    assert "3 K alpha" not in text
 
 
 def test_default_settings_stay_quasi_static(study):

@@ -36,4 +36,4 @@ probes:
   - {name: midline, kind: line, start: [0.0, 0.0625], end: [0.5, 0.0625]}
 analysis:
   plot_probes: [midline]
-  plot_fields: [temperature, thermal_stress, thermal_strain]
+  plot_fields: [temperature, constrained_thermal_stress, thermal_strain]

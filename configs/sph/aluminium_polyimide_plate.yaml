@@ -44,4 +44,4 @@ probes:
   - {name: interface_aluminium, kind: point, point: [0.05, 0.0625]}
 analysis:
   plot_probes: [midline]
-  plot_fields: [temperature, thermal_stress, thermal_strain]
+  plot_fields: [temperature, constrained_thermal_stress, thermal_strain]

@@ -36,4 +36,4 @@ analysis:
     {kind: slab_series, axis: x, origin: 0.0, length: 2.0, initial_temperature: 375.0,
      boundary_temperature: 273.0, material: plate}
   plot_probes: [midline, bottom_edge]
-  plot_fields: [temperature, thermal_stress]
+  plot_fields: [temperature, constrained_thermal_stress]

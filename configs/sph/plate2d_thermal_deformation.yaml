@@ -41,4 +41,4 @@ analysis:
     {kind: slab_series, axis: x, origin: 0.0, length: 1.0, initial_temperature: 274.0,
      boundary_temperature: 273.0, material: soft}
   plot_probes: [centreline]
-  plot_fields: [temperature, thermal_stress]
+  plot_fields: [temperature, constrained_thermal_stress]

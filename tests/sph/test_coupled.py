@@ -86,7 +86,7 @@ def test_free_thermal_expansion_plane_strain():
     res = run_scene(scene_of(d), _tmp(), quiet=True)["results"]
     import h5py
     with h5py.File(_LAST / "particles.h5") as f:
-        x0 = f["particles/all/initial_position/value"][-1]
+        x0 = f["particles/all/initial_position"][()]   # time-independent (a plain dataset)
         u = f["particles/all/displacement/value"][-1]
     left, right = x0[:, 0] < 1e-9, x0[:, 0] > L - 1e-9
     strain = (u[right, 0].mean() - u[left, 0].mean()) / L
