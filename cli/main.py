@@ -11,13 +11,48 @@ import typer
 
 from .stage import run_stage
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_show_locals=False,
-                  help="mdsph: MD-derived materials -> thermo-mechanically coupled SPH.")
+def _exit_codes_epilog() -> str:
+    from mdsph.errors import EXIT_CODES
+
+    return "Exit codes: " + "; ".join(f"{k} {v}" for k, v in EXIT_CODES.items()) + "."
+
+
+app = typer.Typer(add_completion=True, no_args_is_help=True, pretty_exceptions_show_locals=False,
+                  rich_markup_mode=None, help="mdsph: MD-derived materials -> thermo-mechanically coupled SPH.",
+                  epilog=_exit_codes_epilog())
+
+
+def _version(value: bool):
+    if value:
+        from mdsph import code_version
+
+        typer.echo(f"mdsph {code_version()}")
+        raise typer.Exit(0)
+
 
 @app.callback()
-def _main():
-    """mdsph: MD-derived materials -> thermo-mechanically coupled SPH (exit codes: README)."""
+def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="print the version (package + git commit) and exit"),
+          print_config: bool = typer.Option(False, "--print-config",
+                                            help="print the stage's resolved config (YAML, after --set, defaults "
+                                                 "filled in) and exit without running"),
+          threads: Optional[int] = typer.Option(None, "--threads", min=1,
+                                                help="threads for the SPH kernels and for each LAMMPS run, over the "
+                                                     "config's numerics.threads / run.threads (sets MDSPH_THREADS)")):
+    """mdsph: MD-derived materials -> thermo-mechanically coupled SPH (exit codes: README).
+
+    Global options go before the stage: mdsph [--threads N] [--print-config] STAGE CONFIG.yaml ...
+    """
+    import os
     import sys
+
+    if threads is not None:
+        os.environ["MDSPH_THREADS"] = str(threads)
+        os.environ["NUMBA_NUM_THREADS"] = str(threads)   # before numba starts (stages import it lazily)
+    if print_config:
+        from . import stage as _stage
+
+        _stage.PRINT_CONFIG = True
 
     argv = sys.argv[1:]
     for i, a in enumerate(argv):
@@ -66,7 +101,7 @@ def simulate(config: Path = typer.Argument(..., help="scene YAML (see docs/confi
 def insulation_report(config: Path = typer.Argument(..., help="report YAML: the four run dirs (see configs/reports/)"),
                       out: Optional[Path] = OutOpt, set_: Optional[List[str]] = SetOpt,
                       quiet: bool = QuietOpt, force: bool = ForceOpt):
-    """Paper Sec. 5 report: bare vs insulated aluminium plate against the FDM references
+    """The paper's insulation study (its Sec. 5): bare vs insulated aluminium plate against the FDM references
     (markdown + PNGs: midline temperatures, field maps, the paper's stated checks)."""
     from sphsolver.insulation_report import InsulationReportConfig, make_report
 
@@ -78,7 +113,8 @@ def insulation_report(config: Path = typer.Argument(..., help="report YAML: the 
 
 
 @app.command("config-reference")
-def config_reference(out: Path = typer.Option(Path("docs/config-reference.md"), "--out", "-o")):
+def config_reference(out: Path = typer.Option(Path("docs/config-reference.md"), "--out", "-o",
+                                             help="file to write (default docs/config-reference.md)")):
     """Write the key-by-key reference of every config model (generated from the pydantic models)."""
     from mdsph.artefacts import atomic_write_text
     from mdsph.config import model_reference

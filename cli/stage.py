@@ -50,6 +50,17 @@ _IO_TEXT = ("No space left", "File too large", "errno = 28", "errno = 27", "Disk
             "File write failed", "Can't write data", "file write failed")
 
 
+#: set by ``mdsph --print-config``: print the resolved config and exit before any work
+PRINT_CONFIG = False
+
+
+def _print_config(resolved: dict) -> None:
+    import yaml
+
+    typer.echo(yaml.safe_dump(json.loads(json.dumps(resolved, default=str)), sort_keys=False).rstrip())
+    raise typer.Exit(0)
+
+
 def default_out(stage: str, config: Path) -> Path:
     return Path("runs") / stage / Path(config).stem
 
@@ -234,6 +245,8 @@ def run_stage(stage: str, config: Path, model, runner: Callable, *, out: Path | 
     try:
         try:
             cfg, resolved = load_config(config, model, overrides)
+            if PRINT_CONFIG:
+                _print_config(resolved)
             check_writable(out_dir)
             if out_dir.is_symlink() and not out_dir.is_dir():
                 raise OutputDirError(f"{out_dir}: is a dangling symbolic link; choose another --out")

@@ -135,6 +135,8 @@ def choose_threads(settings: RunSettings, concurrent_runs: int = 1) -> int:
     """Threads per run. ``auto``: cores // (runs x ranks); 1 when the machine is already busy
     (load average above half the cores), because spinning OpenMP threads on shared cores
     collapse throughput (measured 25-28 -> 3-8 katom-step/s on this 2-core machine)."""
+    if os.environ.get("MDSPH_THREADS", "").isdigit() and int(os.environ["MDSPH_THREADS"]) > 0:
+        return int(os.environ["MDSPH_THREADS"])          # mdsph --threads N overrides run.threads
     if settings.threads != "auto":
         return int(settings.threads)
     cores = os.cpu_count() or 1

@@ -14,7 +14,8 @@ So the policy is chosen when the package is imported, before numba starts its po
 spins (bounded: ``GOMP_SPINCOUNT`` = 1e6, a few ms, then the threads sleep) only when the
 cores are free, otherwise sleeps (``OMP_WAIT_POLICY=passive``); ``spin`` and ``passive``
 force one. A user's own ``OMP_WAIT_POLICY`` / ``GOMP_SPINCOUNT`` always wins.
-``MDSPH_THREADS`` (or NUMBA_NUM_THREADS) caps the thread count.
+``MDSPH_THREADS`` (``mdsph --threads N``) sets the thread count, over ``numerics.threads``;
+NUMBA_NUM_THREADS caps it.
 """
 import os
 
@@ -48,6 +49,8 @@ def set_threads(n: int | None) -> int:
     """Set the numba thread count (None: all cores numba sees). Returns the count in use."""
     import numba
 
+    if os.environ.get("MDSPH_THREADS", "").isdigit() and int(os.environ["MDSPH_THREADS"]) > 0:
+        n = int(os.environ["MDSPH_THREADS"])            # mdsph --threads N overrides numerics.threads
     if n is None:
         n = numba.config.NUMBA_NUM_THREADS
     n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))

@@ -1,0 +1,53 @@
+"""The CLI's ecosystem options: --version, shell completion, --print-config (no run),
+--threads, the exit-code table in --help, bracketed help text kept."""
+import yaml
+
+from conftest import CONFIGS, run_mdsph
+
+
+def test_version():
+    from mdsph import code_version
+
+    r = run_mdsph("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"mdsph {code_version()}"
+
+
+def test_completion_is_available():
+    r = run_mdsph("--help")
+    assert r.returncode == 0
+    assert "--install-completion" in r.stdout and "--show-completion" in r.stdout
+    # the exit codes are in the top-level help, from mdsph.errors.EXIT_CODES
+    from mdsph.errors import EXIT_CODES
+
+    flat = " ".join(r.stdout.split())
+    for code in EXIT_CODES:
+        assert f" {code} " in flat
+
+
+def test_print_config_prints_the_resolved_config_and_runs_nothing(tmp_path):
+    out = tmp_path / "never"
+    r = run_mdsph("--print-config", "simulate", CONFIGS / "sph" / "plate2d_heat.yaml", "--out", out,
+                  "--set", "time.end=750.0")
+    assert r.returncode == 0, r.stderr
+    doc = yaml.safe_load(r.stdout)
+    assert doc["time"]["end"] == 750.0 and doc["name"] == "plate2d_heat"
+    assert "numerics" in doc and "chunk_steps" in doc["numerics"]        # defaults filled in
+    assert not out.exists()
+    bad = run_mdsph("--print-config", "simulate", CONFIGS / "sph" / "plate2d_heat.yaml", "--set", "time.ends=1")
+    assert bad.returncode == 2 and "time.ends" in bad.stderr
+
+
+def test_threads_option_reaches_the_run(tmp_path):
+    r = run_mdsph("--threads", "1", "simulate", CONFIGS / "sph" / "rod1d_heat.yaml", "--out", tmp_path / "o",
+                  "--quiet", "--set", "output_vtu=false", "--set", "numerics.threads=2")
+    assert r.returncode == 0, r.stderr
+    import json
+
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["results"]["threads"] == 1
+
+
+def test_study_help_keeps_bracketed_text():
+    r = run_mdsph("study", "--help")
+    assert r.returncode == 0
+    flat = " ".join(r.stdout.split())
+    assert "[[keys moving together]]" in flat and "metrics [path | {name, path}]" in flat
