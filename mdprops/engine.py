@@ -58,6 +58,32 @@ def last_step(log: Path) -> Optional[int]:
     return None
 
 
+def last_thermo(log: Path) -> Optional[dict[str, float]]:
+    """The last complete thermo row of ``log`` by column name (``Step``, ``Temp``, ``Press``,
+    ``Density``...; LAMMPS units of the input), or None before the first row (for progress)."""
+    try:
+        with open(log, "rb") as fh:
+            fh.seek(0, os.SEEK_END)
+            size = fh.tell()
+            fh.seek(max(0, size - 65536))
+            lines = fh.read().decode(errors="replace").splitlines()
+    except OSError:
+        return None
+    lines = lines[:-1] if lines else []            # the last line may be partial
+    heads = [i for i, ln in enumerate(lines) if ln.split()[:1] == ["Step"]]
+    if not heads:
+        return None
+    keys = lines[heads[-1]].split()
+    for ln in reversed(lines[heads[-1] + 1:]):
+        w = ln.split()
+        if len(w) == len(keys):
+            try:
+                return dict(zip(keys, map(float, w)))
+            except ValueError:
+                continue
+    return None
+
+
 def run_input(script: str, workdir: Path, name: str, settings: RunSettings, threads: int,
               on_step: Optional[Callable[[int], None]] = None) -> Path:
     """Write ``workdir/name.in``, run it, return the log path. Raises LammpsError/InstabilityError."""

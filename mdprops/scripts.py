@@ -67,8 +67,9 @@ def minimize_script(ff, data: str, replicate: Sequence[int], etol: float, ftol: 
 def segment_script(ff, *, restart: str, timestep_fs: float, ensemble_cmd: str, steps_total: int,
                    step_begin: int, step_end: int, resume: bool, velocity: Optional[str],
                    thermo_every: int, restart_every: int, ckpt_pattern: str, out_restart: str,
-                   out_data: Optional[str], info: str) -> str:
-    """One equilibration segment from a restart; ``resume`` continues a partly done segment."""
+                   out_data: Optional[str], info: str, dump_every: int = 0, dump_file: Optional[str] = None) -> str:
+    """One equilibration segment from a restart; ``resume`` continues a partly done segment;
+    ``dump_every`` > 0 writes atom positions to ``dump_file`` (LAMMPS custom dump, sorted by id)."""
     cmds = start_commands(ff, restart=restart)
     cmds += [f"timestep {timestep_fs:g}"] + thermo_commands(thermo_every)
     if velocity and not resume:
@@ -76,6 +77,9 @@ def segment_script(ff, *, restart: str, timestep_fs: float, ensemble_cmd: str, s
     cmds.append(ensemble_cmd)
     if restart_every > 0:
         cmds.append(f"restart {int(restart_every)} {ckpt_pattern}")
+    if dump_every > 0 and dump_file:
+        cmds += [f"dump traj all custom {int(dump_every)} {dump_file} id type x y z",
+                 "dump_modify traj sort id"]
     from .chain import TIMER_MARK
 
     cmds.append(TIMER_MARK)           # a wall-time budget (timer timeout) goes here, or nothing

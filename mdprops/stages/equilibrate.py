@@ -23,7 +23,7 @@ from mdsph.progress import info, progress_bar
 from .. import analysis, scripts
 from ..chain import TIMER_MARK, budget_s
 from ..cluster import is_batch, task_settings
-from ..engine import read_thermo, run_input
+from ..engine import last_thermo, read_thermo, run_input
 from ..executor import map_tasks
 from ..forcefield import MEMORY_KEYS, ForceField, ReaxFF
 from ..settings import RunSettings, choose_threads
@@ -90,6 +90,9 @@ class EquilibrateConfig(StrictModel):
     minimize: MinimizeSettings = Field(default_factory=MinimizeSettings)
     segments: list[Segment] = Field(..., min_length=1, description="NVT/NPT segments in order (paper: NVT 500 K; NPT 500 K 1500 atm; ramp to 300 K 1 atm; NPT 300 K 1 atm)")
     thermo_every: int = Field(100, ge=1, description="trace sampling interval (steps)")
+    trajectory_every: Optional[int] = Field(
+        None, ge=0, description="steps between trajectory frames (trajectory.h5md, atom positions); "
+                                "null: about 50 frames per segment on the thermo grid; 0: no trajectory")
     tail_fraction: float = Field(0.2, gt=0, le=1, description="final density = mean +- std over this last fraction of the last segment")
     run: RunSettings = Field(default_factory=RunSettings)
 
@@ -114,7 +117,16 @@ def run_segment_part(task: SegmentTask, on_step=None) -> None:
               on_step=on_step)
 
 
-def segment_input(cfg: EquilibrateConfig, k: int, begin: int, start: str, resume: bool) -> str:
+def trajectory_interval(cfg: EquilibrateConfig, k: int) -> int:
+    """Steps between trajectory frames of segment ``k`` (0: none)."""
+    if cfg.trajectory_every is not None:
+        return int(cfg.trajectory_every)
+    every = cfg.thermo_every
+    return max(every, -(-cfg.segments[k].steps // 50 // every) * every)
+
+
+def segment_input(cfg: EquilibrateConfig, k: int, begin: int, start: str, resume: bool,
+                  dump_file: Optional[str] = None) -> str:
     """LAMMPS input of segment ``k`` (steps ``begin`` ... ``begin + steps``) from restart ``start``."""
     seg = cfg.segments[k]
     dt_fs = seg.timestep_s / FS
@@ -129,7 +141,8 @@ def segment_input(cfg: EquilibrateConfig, k: int, begin: int, start: str, resume
         velocity=scripts.velocity_command(t_a, cfg.velocity_seed) if k == 0 else None,
         thermo_every=cfg.thermo_every, restart_every=cfg.run.restart_every,
         ckpt_pattern=f"ckpt/seg{k}.*.restart", out_restart=f"seg{k}.restart",
-        out_data=f"seg{k}.data", info=f"seg{k}.info")
+        out_data=f"seg{k}.data", info=f"seg{k}.info",
+        dump_every=trajectory_interval(cfg, k) if dump_file else 0, dump_file=dump_file)
 
 
 def minimize_input(cfg: EquilibrateConfig) -> str:
@@ -212,9 +225,9 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
                 resume = bool(ckpts)
                 start = f"ckpt/{ckpts[-1][1].name}" if resume else prev
                 from_step = ckpts[-1][0] if resume else begin
-                script = segment_input(cfg, k, begin, start, resume)
-                (work / "ckpt").mkdir(exist_ok=True)
                 part = len(logs)
+                script = segment_input(cfg, k, begin, start, resume, dump_file=f"seg{k}.p{part}.dump")
+                (work / "ckpt").mkdir(exist_ok=True)
                 if resume:
                     info(f"segment {seg.name}: resuming from step {ckpts[-1][0]}", quiet)
                 tw = time.perf_counter()
@@ -224,7 +237,21 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
                     map_tasks(run_segment_part, [task], cfg.run, label=f"equilibrate seg{k}", quiet=True,
                               work=(n_atoms, end - from_step))
                 else:
-                    run_segment_part(task, on_step=lambda s, b=begin: bar.update(completed=s))
+                    log_k = work / f"seg{k}.p{part}.log"
+                    desc = f"equilibrate {cfg.name} [segment {k + 1}/{len(cfg.segments)} {seg.name}]"
+
+                    def on_step(s, log_k=log_k, desc=desc):
+                        row = last_thermo(log_k) or {}
+                        shown = {}
+                        if "Temp" in row:
+                            shown["T"] = f"{row['Temp']:.1f} K"
+                        if "Press" in row:
+                            shown["P"] = f"{row['Press'] * ATM / 1e6:.4g} MPa"
+                        if "Density" in row:
+                            shown["density"] = f"{row['Density'] * G_PER_CM3:.4g} kg/m3"
+                        bar.update(completed=s, description=desc, step=s, **shown)
+
+                    run_segment_part(task, on_step=on_step)
                 md_wall += time.perf_counter() - tw
                 logs.append(work / f"seg{k}.p{part}.log")
                 newest = max([int(p.name.split(".")[1]) for p in (work / "ckpt").glob(f"seg{k}.*.restart")] + [from_step])
@@ -311,6 +338,19 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
         "md_katom_steps_per_s": (n_atoms * steps_run / md_wall / 1e3) if md_wall > 0 else None,
     }
     files = [out_dir / "data.h5", out_dir / "final.data", out_dir / "final.restart", plot]
+    # the atom trajectory of every segment (LAMMPS dumps read by MDAnalysis) as H5MD
+    from ..trajectory import dumps_to_h5md
+
+    parts, t0_s, b0 = [], 0.0, 0
+    for k, seg in enumerate(cfg.segments):
+        for d in sorted(work.glob(f"seg{k}.p*.dump"), key=lambda p: int(p.name.split(".p")[1].split(".")[0])):
+            parts.append((d, b0, t0_s, seg.timestep_s))
+        t0_s += seg.steps * seg.timestep_s
+        b0 += seg.steps
+    traj = dumps_to_h5md(work / "min.data", parts, out_dir / "trajectory.h5md", name=cfg.name)
+    results["trajectory_frames"] = traj["frames"]
+    if traj["frames"]:
+        files.append(out_dir / "trajectory.h5md")
     return {"results": results, "files": files, "inputs": inputs}
 
 

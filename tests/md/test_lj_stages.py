@@ -33,6 +33,35 @@ def test_fcc_minimised_lattice_constant_matches_lattice_sum(fcc):
     assert a == pytest.approx(ljref.equilibrium_lattice_constant(2.5), rel=2e-4)
 
 
+def test_equilibrate_writes_an_h5md_trajectory_mdanalysis_reads(fcc):
+    """trajectory.h5md: every dumped step once (0, 10, 20 for the 20-step segment with frames
+    on the 10-step thermo grid), time from the segment's 10 fs step, H5MD-conformant, and the
+    last frame is the structure the stage wrote as final.data."""
+    import MDAnalysis as mda
+
+    from mdsph.h5md import check_h5md
+
+    root, eq = fcc
+    path = root / "eq" / "trajectory.h5md"
+    assert check_h5md(path) == []
+    u = mda.Universe(str(root / "eq" / "final.data"), str(path), topology_format="DATA",
+                     atom_style="id type charge x y z")
+    steps = [int(ts.data["step"]) for ts in u.trajectory]
+    times = [float(ts.time) for ts in u.trajectory]
+    assert steps == [0, 10, 20] and eq["results"]["trajectory_frames"] == 3
+    np.testing.assert_allclose(times, [0.0, 0.1, 0.2], rtol=1e-6)         # ps
+    final = mda.Universe(str(root / "eq" / "final.data"), atom_style="id type charge x y z")
+    u.trajectory[-1]
+    # same configuration up to the box origin (MDAnalysis puts a dump's box at 0) and images
+    box = final.dimensions[:3]
+    d = u.atoms.positions - final.atoms.positions
+    d -= box * np.round(d / box)
+    d -= d[0]
+    d -= box * np.round(d / box)
+    assert np.abs(d).max() < 1e-3
+    assert u.atoms.n_atoms == eq["results"]["n_atoms"] == 256
+
+
 def test_fcc_tensile_stress_matches_lattice_sum(fcc):
     """At T = 0.01 K the crystal deforms affinely (remap x, no forces by symmetry), so the virial
     sigma_xx(eps) must equal the static lattice sum along the uniaxial-strain path. Tolerance 1%
