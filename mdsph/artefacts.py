@@ -8,6 +8,7 @@ Every stage writes ``summary.json`` into its output directory *last*; its presen
     config, config_path         the fully resolved config that made it
     inputs                      [{path, sha256, schema, schema_version}] of everything read
     wall_time_s, created        cost and date
+    provenance                  host, CPU, OS, Python and package versions, command line
     results                     the stage's key numbers
     files                       data files written next to it, with their sha256
 """
@@ -25,6 +26,7 @@ from typing import Any, Iterator
 
 from . import code_version
 from .errors import ArtefactError, OutputDirError
+from .provenance import provenance
 
 SUMMARY_NAME = "summary.json"
 
@@ -196,6 +198,7 @@ def write_summary(out_dir: Path | str, *, schema: str, config: dict, config_path
         "wall_time_s": round(float(wall_time_s), 4),
         "results": results,
         "files": file_records,
+        "provenance": provenance(),
     }
     if extra:
         doc.update(extra)

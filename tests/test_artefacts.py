@@ -59,6 +59,20 @@ def test_old_simulate_layout_is_refused_with_the_reason(tmp_path):
     assert read_artefact(tmp_path, "mdsph.simulate")["schema_version"] == 2
 
 
+def test_summary_records_provenance(tmp_path):
+    import platform
+    import sys
+    from importlib import metadata
+
+    doc = json.loads(_summary(tmp_path).read_text())
+    prov = doc["provenance"]
+    assert prov["host"] == platform.node() and prov["python"] == platform.python_version()
+    assert prov["cpu_count"] >= 1 and prov["os"] and prov["cpu"]
+    assert prov["packages"]["numba"] == metadata.version("numba")
+    assert prov["packages"]["lammps"] == metadata.version("lammps")
+    assert prov["command_line"][1:] == sys.argv[1:]
+
+
 def test_nonfinite_numbers_stay_valid_json(tmp_path):
     p = atomic_write_json(tmp_path / "n.json", {"v": float("nan"), "w": [float("inf")]})
     assert json.loads(p.read_text()) == {"v": "nan", "w": ["inf"]}
