@@ -18,13 +18,18 @@ $M simulate configs/sph/plate2d_heat.yaml --out "$OUT/plate2d_heat_implicit" --f
    --set time.integrator=implicit
 
 # --- MD smoke chain (paper Sec. 2 at 396 atoms; numbers not physical) -> fit -> card -------
-# The smoke configs chain through runs/<stage>/<stage>_smoke (their default --out).
-for stage in equilibrate tensile bulk conductivity expansion; do
+# Into $OUT/md/<stage>; each later stage reads the equilibrated state given as an absolute path.
+case "$OUT" in /*) MD="$OUT/md" ;; *) MD="$PWD/$OUT/md" ;; esac
+step "MD smoke: equilibrate"
+$M equilibrate configs/md/equilibrate_smoke.yaml --out "$MD/equilibrate" --force $Q
+for stage in tensile bulk conductivity expansion; do
   step "MD smoke: $stage"
-  $M $stage configs/md/${stage}_smoke.yaml --force $Q
+  $M $stage configs/md/${stage}_smoke.yaml --out "$MD/$stage" --force $Q --set input="$MD/equilibrate"
 done
 step "fit: MD artefacts -> material card"
-$M fit configs/fit/smoke.yaml --out "$OUT/fit_smoke" --force $Q
+$M fit configs/fit/smoke.yaml --out "$OUT/fit_smoke" --force $Q \
+   --set inputs.equilibrate="$MD/equilibrate" --set inputs.tensile="$MD/tensile" --set inputs.bulk="$MD/bulk" \
+   --set inputs.conductivity="$MD/conductivity" --set inputs.expansion="$MD/expansion"
 step "the MD-derived (smoke) card in an SPH scene: the rod with the card's rho, c, k"
 $M simulate configs/sph/rod1d_heat.yaml --out "$OUT/rod_with_md_card" --force $Q \
    --set materials.rod.card="$PWD/$OUT/fit_smoke/card.json" --set materials.rod.density=null \
