@@ -82,7 +82,7 @@ def map_tasks(fn: Callable[[Any], Any], tasks: Sequence[Any], settings: RunSetti
     kind = settings.executor.kind
     results: list[Any] = [None] * len(tasks)
     book = _Resubmit(settings, len(tasks))
-    with progress_bar(label, total=len(tasks), quiet=quiet) as bar:
+    with progress_bar(label, total=len(tasks), quiet=quiet, unit="tasks") as bar:
         if kind == "serial" or (kind == "process" and workers == 1):
             for i, t in enumerate(tasks):
                 r = fn(t)

@@ -17,6 +17,7 @@ import h5py
 import matplotlib
 
 matplotlib.use("Agg")
+matplotlib.rcParams["axes.formatter.useoffset"] = False   # no "+2.471e1" axis offsets
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from pydantic import Field, PositiveFloat  # noqa: E402
@@ -27,6 +28,7 @@ from mdsph.errors import ArtefactError  # noqa: E402
 from mdsph.h5md import element  # noqa: E402
 
 from .compare import fdm_profile, max_midline_difference  # noqa: E402
+from .plots import lattice_spacing  # noqa: E402
 
 
 class InsulationReportConfig(StrictModel):
@@ -51,8 +53,8 @@ def _frames(run_dir: Path) -> dict:
         out = {"time": part["temperature/time"][...], "x0": x0,
                "material_id": element(part, "material_id"),
                "mechanical": element(part, "mechanical") if "mechanical" in part else None,
-               "spacing": element(part, "thermal_volume") ** (1.0 / x0.shape[1]) if "thermal_volume" in part
-               else None}
+               "spacing": lattice_spacing(element(part, "thermal_volume"), element(part, "body_id"), x0.shape[1])
+               if "thermal_volume" in part else None}
         for name in ("temperature", "thermal_strain", "constrained_thermal_stress", "von_mises_stress", "stress"):
             if name in part:
                 out[name] = part[f"{name}/value"][...]

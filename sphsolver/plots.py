@@ -6,6 +6,7 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
+matplotlib.rcParams["axes.formatter.useoffset"] = False   # no "+2.471e1" axis offsets
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -33,7 +34,7 @@ def probe_profiles(path: Path, title: str, coord_label: str, s: np.ndarray, time
     name, unit = LABELS.get(field, (field, ""))
     ax.set_xlabel(coord_label)
     ax.set_ylabel(f"{name} [{unit}]")
-    ax.set_title(title)
+    ax.set_title(title, fontsize=9, wrap=True)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     with atomic_path(path) as tmp:
@@ -52,13 +53,24 @@ def marker_sizes(ax, x: np.ndarray, spacing: np.ndarray) -> np.ndarray:
     return (np.asarray(spacing) * pts_per_m) ** 2
 
 
+def lattice_spacing(volume: np.ndarray, body_id: np.ndarray, dim: int) -> np.ndarray:
+    """Each particle's lattice spacing [m]: its body's largest cell volume^(1/dim) (edge and
+    corner cells are fractions of a full one; drawing them smaller would leave gaps)."""
+    volume, body_id = np.asarray(volume, dtype=float), np.asarray(body_id)
+    out = np.empty_like(volume)
+    for b in np.unique(body_id):
+        sel = body_id == b
+        out[sel] = volume[sel].max() ** (1.0 / dim)
+    return out
+
+
 def scatter_field(ax, x: np.ndarray, values: np.ndarray, spacing: np.ndarray | None, **kw):
     """Particles at ``x`` as squares of side ``spacing`` [m] coloured by ``values``."""
     pad = float(np.max(spacing)) if spacing is not None else 0.0
     ax.set_xlim(x[:, 0].min() - pad, x[:, 0].max() + pad)
     ax.set_ylim(x[:, 1].min() - pad, x[:, 1].max() + pad)
     ax.set_aspect("equal")
-    size = marker_sizes(ax, x, spacing) if spacing is not None else 4.0
+    size = 1.1 * marker_sizes(ax, x, spacing) if spacing is not None else 4.0   # 5% overlap: no seams
     return ax.scatter(x[:, 0], x[:, 1], c=values, s=size, marker="s", linewidths=0, **kw)
 
 

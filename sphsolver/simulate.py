@@ -453,7 +453,8 @@ def make_plots(scene: Scene, ps: ParticleSet, probe_hist: dict, out_dir: Path) -
             path = pdir / f"{name}_{field}.png"
             from . import plots  # matplotlib only when plotting (start-up time)
 
-            plots.probe_profiles(path, f"{scene.name}: {field} along '{name}'",
+            label = plots.LABELS.get(field, (field,))[0]
+            plots.probe_profiles(path, f"{scene.name}: {label} along '{name}'",
                                  f"distance along {name} [m]", s, times, vals, ref, field)
             files.append(path)
     return files

@@ -183,7 +183,10 @@ def field_snapshots(scene, h5path: Path, out_dir: Path) -> list[Path]:
             return files
         x0 = part["initial_position"][()]
         dim = x0.shape[1]
-        spacing = part["thermal_volume"][()] ** (1.0 / dim) if "thermal_volume" in part else None
+        from .plots import lattice_spacing
+
+        spacing = lattice_spacing(part["thermal_volume"][()], part["body_id"][()], dim) \
+            if "thermal_volume" in part else None
         times = part["displacement/time"][...]
         for k, t in enumerate(times):
             if t <= 0:
@@ -214,7 +217,7 @@ def displacement_plots(scene, ps, probe_hist, out_dir: Path) -> list[Path]:
         path = pdir / f"{name}_displacement_x.png"
         from . import plots
 
-        plots.probe_profiles(path, f"{scene.name}: u_x along '{name}' vs static alpha dT solution",
+        plots.probe_profiles(path, f"{scene.name}: u_x along '{name}' vs the static solution u = int alpha (T - T0) dx",
                              f"distance along {name} [m]", s, times, ux, ref, "displacement")
         files.append(path)
         # displacement field snapshots (particles at initial positions)

@@ -8,6 +8,7 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
+matplotlib.rcParams["axes.formatter.useoffset"] = False   # no "+2.471e1" axis offsets
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 

@@ -101,6 +101,7 @@ def figure():
     import matplotlib
 
     matplotlib.use("Agg")
+    matplotlib.rcParams["axes.formatter.useoffset"] = False   # absolute tick labels, no "+2.471e1" offset
     import matplotlib.pyplot as plt
 
     return plt.subplots(figsize=(6.4, 4.2))

@@ -182,7 +182,7 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
     # --- minimisation
     if not (work / "min.info").exists():
         script = minimize_input(cfg)
-        with progress_bar("equilibrate: minimise", total=1, quiet=quiet) as bar:
+        with progress_bar("equilibrate: minimise", total=1, quiet=quiet, unit="runs") as bar:
             if is_batch(cfg.run):
                 from ..plan import structure_atoms
 
