@@ -13,6 +13,7 @@ demo: setup
 	@bash scripts/demo.sh
 
 test: setup
+	@$(VENV)/bin/lint-imports --no-cache
 	@$(PY) -m pytest -q
 
 bench: setup

@@ -7,7 +7,7 @@ from typing import List, Optional
 
 import typer
 
-from .main import SetOpt, app
+from .app import SetOpt, app
 from .stage import fail
 
 
@@ -20,21 +20,18 @@ def plan(stage: str = typer.Argument(..., help="equilibrate | tensile | bulk | c
          out: Optional[Path] = typer.Option(None, "--out", "-o", help="write the plan (markdown) to this file")):
     """Print the generated LAMMPS inputs, the batch job script and the projected cost (atom-steps,
     core-hours, wall time per job) of an MD stage, without running anything."""
-    import importlib
-
     from mdsph.artefacts import atomic_write_text
     from mdsph.config import load_config
     from mdsph.errors import MdsphError
+    from mdsph.stages import MD_STAGES
+    from pipeline.registry import config_model
 
-    from .md_commands import _STAGES
-
-    if stage not in _STAGES:
-        fail(f"plan: stage '{stage}' is not an MD stage; allowed: {', '.join(_STAGES)}")
-    mod_name, model_name, _ = _STAGES[stage]
+    if stage not in MD_STAGES:
+        fail(f"plan: stage '{stage}' is not an MD stage; allowed: {', '.join(MD_STAGES)}")
     try:
         from mdprops.plan import plan_stage, render
 
-        cfg, _ = load_config(config, getattr(importlib.import_module(mod_name), model_name), set_ or [])
+        cfg, _ = load_config(config, config_model(stage), set_ or [])
         text = render(plan_stage(stage, cfg, atoms), show_inputs=inputs)
     except MdsphError as exc:
         fail(str(exc), exc.exit_code)

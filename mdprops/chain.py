@@ -138,7 +138,7 @@ def run_part(run: ChainedRun, on_step: Optional[Callable[[int], None]] = None, d
     """One submission of a chained run: returns the work dir when the run is done, else
     :class:`Unfinished` (the executor resubmits it). ``deadline``: time.monotonic() by which this
     submission must stop (default: from :func:`budget_s`)."""
-    from .stages.common import mark_done, task_done
+    from .done_markers import mark_done, task_done
 
     wd = Path(run.workdir)
     wd.mkdir(parents=True, exist_ok=True)

@@ -7,14 +7,13 @@ per cluster core, times ``parallel_efficiency``); nothing here is measured on a 
 """
 from __future__ import annotations
 
-import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
 from mdsph.errors import ConfigError
 
+from .structure import structure_atoms
 from .cluster import JobPlan, is_batch, job_script, plan_job, task_settings
 from .settings import RunSettings, format_hms
 
@@ -56,16 +55,6 @@ class _PlaceholderState:
 
     def header(self) -> str:
         return f"# mdsph: from {self.data} sha256 {self.sha256}\n"
-
-
-def structure_atoms(structure) -> int:
-    if structure.kind == "polyimide":
-        return 396 * math.prod(structure.replicate)
-    if structure.kind == "fcc":
-        return 4 * math.prod(structure.cells)
-    if structure.kind == "gas":
-        return structure.n_atoms
-    raise ConfigError("structure.kind: 'data': give the atom count with --atoms")
 
 
 def _state(cfg, atoms: Optional[int], notes: list[str]):

@@ -18,7 +18,7 @@ from mdsph.artefacts import atomic_path
 from mdsph.config import StrictModel
 from mdsph.errors import ConfigError
 
-from .units import ANGSTROM, AVOGADRO, GRAM_PER_MOL
+from .units import ANGSTROM, GRAM_PER_MOL
 
 PMDA_ODA = "N1C(=O)c2cc3c(cc2C1=O)C(=O)N(C3=O)c4ccc(cc4)Oc5ccc(cc5)"
 
@@ -222,3 +222,16 @@ def build_structure(st, ff, path: Path, quiet: bool = True) -> dict:
 
 def replicate_of(st) -> list[int]:
     return list(getattr(st, "replicate", [1, 1, 1]))
+
+
+def structure_atoms(structure) -> int:
+    """Atom count of a structure config without building it (ConfigError for a data file)."""
+    import math
+
+    if structure.kind == "polyimide":
+        return 396 * math.prod(structure.replicate)
+    if structure.kind == "fcc":
+        return 4 * math.prod(structure.cells)
+    if structure.kind == "gas":
+        return structure.n_atoms
+    raise ConfigError("structure.kind: 'data': give the atom count with --atoms")

@@ -14,7 +14,6 @@ import typing
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, field_validator, model_validator
 
 from .errors import ConfigError

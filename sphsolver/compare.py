@@ -14,33 +14,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-import h5py
 import numpy as np
 
 from mdsph.artefacts import read_artefact
 from mdsph.errors import ArtefactError
 
-#: two stored times match when they differ by less than this fraction of max(1 s, t)
-TIME_MATCH = 1e-9
-
-
-def _time_index(stored: np.ndarray, t: float, where: str) -> int:
-    stored = np.asarray(stored, dtype=float)
-    if stored.size == 0:
-        raise ArtefactError(f"{where}: no stored times")
-    j = int(np.argmin(np.abs(stored - t)))
-    if abs(stored[j] - t) > TIME_MATCH * max(1.0, abs(t)):
-        raise ArtefactError(f"{where}: no output at t = {t:g} s (stored: "
-                            f"{', '.join(f'{s:g}' for s in stored)})")
-    return j
-
-
-def _open(path: Path, kind: str):
-    try:
-        return h5py.File(path, "r")
-    except (OSError, FileNotFoundError) as exc:
-        raise ArtefactError(f"{path}: cannot open the {kind} data ({exc})") from None
-
+from .output import open_trajectory as _open
+from .output import output_index as _time_index
+from .output import read_probe_field
 
 def fdm_profile(fdm_dir: Path | str, t: float) -> tuple[np.ndarray, np.ndarray]:
     """``(x [m], T [K])`` of the FDM run in ``fdm_dir`` at its output time ``t`` [s]."""
@@ -58,18 +39,7 @@ def probe_temperature(sim_dir: Path | str, probe: str, t: float,
     x is coordinate ``axis`` of the probe particles' positions in the first frame."""
     sim_dir = Path(sim_dir)
     read_artefact(sim_dir, "mdsph.simulate")
-    path = sim_dir / "particles.h5"
-    with _open(path, "SPH") as f:
-        key = f"observables/probes/{probe}"
-        if key not in f:
-            have = sorted(f["observables/probes"]) if "observables/probes" in f else []
-            raise ArtefactError(f"{path}: no probe '{probe}' (have: {', '.join(have) or 'none'})")
-        grp = f[key]
-        idx = grp["indices"][...]
-        j = _time_index(grp["temperature/time"][...], float(t), f"{path} probe '{probe}'")
-        T = grp["temperature/value"][j].astype(float)
-        x = f["particles/all/position/value"][0][:, axis][idx].astype(float)
-    return x, T
+    return read_probe_field(sim_dir / "particles.h5", probe, "temperature", t, axis)
 
 
 def max_midline_difference(sim_dir: Path | str, probe: str, fdm_dir: Path | str,

@@ -1,7 +1,7 @@
 """1D finite-difference (finite-volume, vertex-centred) reference solver for layered bars.
 
 Pure numerics: plain typed functions on numpy arrays, SI units, no config or I/O (the
-``mdsph fdm`` stage in ``cli/fdm_command.py`` wraps them). See docs/fdm.md.
+``mdsph fdm`` stage driver in ``sphsolver/fdm_stage.py`` wraps them). See docs/fdm.md.
 
 Equation (per unit cross-section, no sources)::
 

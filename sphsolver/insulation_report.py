@@ -6,7 +6,6 @@ bare left / insulated right) and the checks the paper states in words.
 from __future__ import annotations
 
 from pathlib import Path
-import h5py
 import matplotlib
 
 matplotlib.use("Agg")
@@ -19,6 +18,7 @@ from mdsph.config import StrictModel  # noqa: E402
 from mdsph.errors import ArtefactError  # noqa: E402
 
 from .compare import fdm_profile, max_midline_difference  # noqa: E402
+from .output import open_trajectory, output_index, read_particle_fields, read_probe_field  # noqa: E402
 
 
 class InsulationReportConfig(StrictModel):
@@ -36,33 +36,12 @@ class InsulationReportConfig(StrictModel):
 
 
 def _frames(run_dir: Path) -> dict:
-    path = Path(run_dir) / "particles.h5"
-    with h5py.File(path, "r") as f:
-        part = f["particles/all"]
-        out = {"time": part["temperature/time"][...],
-               "x0": part["initial_position/value"][0] if "initial_position" in part else part["position/value"][0],
-               "material_id": part["material_id/value"][0], "mechanical": part["mechanical/value"][0]
-               if "mechanical" in part else None}
-        for name in ("temperature", "thermal_strain", "thermal_stress", "von_mises_stress"):
-            if name in part:
-                out[name] = part[f"{name}/value"][...]
-    return out
-
-
-def _index(times, t, where):
-    j = int(np.argmin(np.abs(np.asarray(times) - t)))
-    if abs(times[j] - t) > 1e-9 * max(1.0, t):
-        raise ArtefactError(f"{where}: no output at t = {t:g} s (has {list(map(float, times))})")
-    return j
+    return read_particle_fields(Path(run_dir) / "particles.h5",
+                                ("temperature", "thermal_strain", "thermal_stress", "von_mises_stress"))
 
 
 def _probe_field(run_dir: Path, probe: str, field: str, t: float):
-    path = Path(run_dir) / "particles.h5"
-    with h5py.File(path, "r") as f:
-        grp = f[f"observables/probes/{probe}"]
-        j = _index(grp[f"{field}/time"][...], t, str(path))
-        x = f["particles/all/position/value"][0][:, 0][grp["indices"][...]]
-        return x.astype(float), grp[f"{field}/value"][j].astype(float)
+    return read_probe_field(Path(run_dir) / "particles.h5", probe, field, t)
 
 
 def _check_run(cfg: InsulationReportConfig, key: str, doc: dict) -> None:
@@ -77,7 +56,7 @@ def _check_run(cfg: InsulationReportConfig, key: str, doc: dict) -> None:
         bodies = doc["config"]["bodies"]
         if not bodies or bodies[0].get("reference_temperature") is None and key == "bare":
             raise ArtefactError(f"{where}: its first body has no reference_temperature")
-        with h5py.File(path, "r") as f:
+        with open_trajectory(path) as f:
             part = f["particles/all"]
             for name in ("temperature", "thermal_strain", "thermal_stress", "material_id", "initial_position"):
                 if name not in part:
@@ -89,7 +68,7 @@ def _check_run(cfg: InsulationReportConfig, key: str, doc: dict) -> None:
                                     f"set 'probe'")
             times = part["temperature/time"][...]
             for t in cfg.times:
-                _index(times, t, f"{where}: {path}")
+                output_index(times, t, f"{where}: {path}")
     except ArtefactError:
         raise
     except (OSError, KeyError, TypeError, ValueError, IndexError) as exc:
@@ -155,7 +134,7 @@ def _make_report(cfg: InsulationReportConfig, out_dir: Path, docs: dict) -> dict
         vmin, vmax = float(np.min(vals)), float(np.max(vals))
         for r, t in enumerate(cfg.times):
             for c, (key, fr) in enumerate((("bare", bare), ("insulated", ins))):
-                j = _index(fr["time"], t, f"{getattr(cfg, key)}")
+                j = output_index(fr["time"], t, f"{getattr(cfg, key)}")
                 ax = axes[r, c]
                 xs = np.unique(np.round(fr["x0"][:, 0], 9))
                 dxp = float(np.min(np.diff(xs))) if xs.size > 1 else 0.01
@@ -174,7 +153,7 @@ def _make_report(cfg: InsulationReportConfig, out_dir: Path, docs: dict) -> dict
 
     # 3. the paper's statements, measured at the last report time
     t_end = cfg.times[-1]
-    jb, ji = _index(bare["time"], t_end, str(cfg.bare)), _index(ins["time"], t_end, str(cfg.insulated))
+    jb, ji = output_index(bare["time"], t_end, str(cfg.bare)), output_index(ins["time"], t_end, str(cfg.insulated))
     x_b, x_i = bare["x0"][:, 0], ins["x0"][:, 0]
     mech_i = ins["mechanical"].astype(bool) if ins["mechanical"] is not None else np.ones_like(x_i, bool)
     band = mech_i & (x_i >= cfg.interface_x - 1e-12) & (x_i <= cfg.interface_x + cfg.interface_band)

@@ -236,3 +236,103 @@ class VTUSeries:
             lines.append(f'    <DataSet timestep="{t:.9g}" group="" part="0" file={quoteattr(f)}/>')
         lines += ["  </Collection>", "</VTKFile>", ""]
         atomic_write_text(self.pvd, "\n".join(lines))
+
+
+# ----------------------------------------------------------------------------- readers
+# Every read of particles.h5 goes through these, beside the writer that fixes the layout.
+def open_trajectory(path: Path | str, kind: str = "SPH"):
+    """``h5py.File`` of a trajectory, read-only; ArtefactError if it cannot be opened."""
+    from mdsph.errors import ArtefactError
+
+    try:
+        return h5py.File(path, "r")
+    except (OSError, FileNotFoundError) as exc:
+        raise ArtefactError(f"{path}: cannot open the {kind} data ({exc})") from None
+
+
+def output_index(stored, t: float, where: str) -> int:
+    """Index of the stored output time equal to ``t`` (to 1e-9 relative); ArtefactError else."""
+    from mdsph.errors import ArtefactError
+
+    stored = np.asarray(stored, dtype=float)
+    if stored.size == 0:
+        raise ArtefactError(f"{where}: no output times stored")
+    j = int(np.argmin(np.abs(stored - t)))
+    if abs(stored[j] - t) > 1e-9 * max(1.0, abs(t)):
+        raise ArtefactError(f"{where}: no output at t = {t:g} s (stored: {', '.join(f'{v:g}' for v in stored[:12])})")
+    return j
+
+
+def read_first_frame(part, name: str) -> np.ndarray:
+    """A per-particle field that does not change (initial position, material id...), from the
+    first frame of its time series."""
+    return part[f"{name}/value"][0]
+
+
+def read_probe_history(h5path: Path | str) -> dict[str, list[tuple[float, dict]]]:
+    """Probe values per output time: ``{probe: [(t, {field: values}), ...]}``."""
+    out: dict[str, list] = {}
+    with open_trajectory(h5path) as f:
+        if "observables/probes" not in f:
+            return out
+        for name, grp in f["observables/probes"].items():
+            fields = [k for k in grp.keys() if isinstance(grp[k], h5py.Group)]
+            times = grp[fields[0]]["time"][...] if fields else []
+            out[name] = [(float(t), {fl: grp[fl]["value"][i] for fl in fields}) for i, t in enumerate(times)]
+    return out
+
+
+def read_probe_field(h5path: Path | str, probe: str, field: str, t: float,
+                     axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``(x [m], value)`` of ``field`` on probe ``probe`` at output time ``t`` [s]; x is coordinate
+    ``axis`` of the probe particles' positions in the first frame."""
+    from mdsph.errors import ArtefactError
+
+    with open_trajectory(h5path) as f:
+        key = f"observables/probes/{probe}"
+        if key not in f:
+            have = sorted(f["observables/probes"]) if "observables/probes" in f else []
+            raise ArtefactError(f"{h5path}: no probe '{probe}' (have: {', '.join(have) or 'none'})")
+        grp = f[key]
+        if field not in grp:
+            raise ArtefactError(f"{h5path}: probe '{probe}' has no field '{field}'")
+        j = output_index(grp[f"{field}/time"][...], float(t), f"{h5path} probe '{probe}'")
+        idx = grp["indices"][...]
+        x = read_first_frame(f["particles/all"], "position")[:, axis][idx].astype(float)
+        return x, grp[f"{field}/value"][j].astype(float)
+
+
+def read_series(h5path: Path | str, key: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(time, value)`` of a time series element, e.g. ``observables/energy/kinetic``; empty
+    arrays if the file has no such element."""
+    with open_trajectory(h5path) as f:
+        if f"{key}/value" not in f:
+            return np.zeros(0), np.zeros(0)
+        return f[f"{key}/time"][...], f[f"{key}/value"][...]
+
+
+def read_particle_fields(h5path: Path | str, names) -> dict[str, np.ndarray]:
+    """Every frame of the named particle fields that the file holds (absent names are left
+    out), with ``time`` (of the temperature series) and the static ``x0`` (initial positions),
+    ``material_id`` and ``mechanical`` (None if absent)."""
+    with open_trajectory(h5path) as f:
+        part = f["particles/all"]
+        out = {"time": part["temperature/time"][...],
+               "x0": read_first_frame(part, "initial_position" if "initial_position" in part else "position"),
+               "material_id": read_first_frame(part, "material_id"),
+               "mechanical": read_first_frame(part, "mechanical") if "mechanical" in part else None}
+        for name in names:
+            if name in part:
+                out[name] = part[f"{name}/value"][...]
+    return out
+
+
+def frame_times(h5path: Path | str, group: str = "particles/all") -> dict[str, np.ndarray]:
+    """``{element: time}`` of every time-dependent element below ``group`` (for checking a run)."""
+    out = {}
+    with open_trajectory(h5path) as f:
+        def visit(name, obj):
+            if isinstance(obj, h5py.Group) and {"step", "time", "value"} <= set(obj.keys()):
+                out[name] = (obj["time"][...], obj["step"].shape[0], obj["value"].shape[0])
+        f[group].visititems(visit)
+    return out

@@ -18,8 +18,9 @@ from .coupled import CoupledRunner, energies, initial_state, mechanical_limit, r
 from .kernels.solid import von_mises
 from .particles import build_particles
 from .scene import Scene
-from .simulate import (SceneRun, _seconds_since_process_start, make_plots, material_inputs,
-                       probe_history, reference_errors)
+from .output import read_first_frame, open_trajectory, read_probe_history, read_series
+from .run_record import (SceneRun, make_plots, material_inputs, reference_errors,
+                         seconds_since_process_start)
 from .thermal import build_thermal_operator, output_schedule
 
 VOIGT = {1: [(0, 0), (1, 1), (2, 2)], 2: [(0, 0), (1, 1), (2, 2), (0, 1)],
@@ -92,7 +93,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
                          {"energy/kinetic": en["kinetic_J"], "energy/strain": en["strain_J"]})
 
     t_int0 = _time.perf_counter()
-    startup = _seconds_since_process_start()
+    startup = seconds_since_process_start()
     ok = interrupted = False
     try:
         with signals.deferred(), \
@@ -114,7 +115,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     t_int = _time.perf_counter() - t_int0
     run.verify(times)
     h5path = out_dir / "particles.h5"
-    hist = probe_history(h5path)
+    hist = read_probe_history(h5path)
     errors = reference_errors(scene, ps, hist)
     energy_log = read_energies(h5path)
     files = [h5path] + ([run.vtu.pvd] if run.vtu is not None else [])
@@ -159,28 +160,21 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
 
 
 def read_energies(h5path: Path) -> list[dict]:
-    import h5py
-
-    with h5py.File(h5path, "r") as f:
-        if "observables/energy" not in f:
-            return []
-        t = f["observables/energy/kinetic/time"][...]
-        kin = f["observables/energy/kinetic/value"][...]
-        stn = f["observables/energy/strain/value"][...]
+    """Kinetic and strain energy per output time, from particles.h5."""
+    t, kin = read_series(h5path, "observables/energy/kinetic")
+    _, stn = read_series(h5path, "observables/energy/strain")
     return [{"time": float(a), "kinetic_J": float(b), "strain_J": float(c)} for a, b, c in zip(t, kin, stn)]
 
 
 def field_snapshots(scene, h5path: Path, out_dir: Path) -> list[Path]:
     """Displacement magnitude and temperature fields at each output time, particles drawn at
     their initial positions (as the paper's figures)."""
-    import h5py
-
     files = []
-    with h5py.File(h5path, "r") as f:
+    with open_trajectory(h5path) as f:
         part = f["particles/all"]
         if "displacement" not in part or part["initial_position/value"].shape[-1] < 2:
             return files
-        x0 = part["initial_position/value"][0]
+        x0 = read_first_frame(part, "initial_position")
         times = part["displacement/time"][...]
         for k, t in enumerate(times):
             if t <= 0:

@@ -377,7 +377,7 @@ def test_compare_sph_rod_with_fdm(tmp_path, rod_scene):
 def test_every_fdm_config_validates_and_resolves_its_cards():
     """configs/fdm/*.yaml load under the model and their cards resolve to the physical
     (unscaled) paper values; the layered ones put a node on the 0.05 m interface."""
-    from cli.fdm_command import resolve_layer_materials
+    from sphsolver.fdm_stage import resolve_layer_materials
     from mdsph.config import load_config
     from sphsolver.fdm_config import FDMConfig
 

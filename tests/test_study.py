@@ -8,7 +8,7 @@ import math
 import pytest
 
 from conftest import CONFIGS, read_summary, run_mdsph, write_yaml
-from mdsph.study import (StudyConfig, expand_points, extract_metric, format_value, overrides_for,
+from pipeline.study import (StudyConfig, expand_points, extract_metric, format_value, overrides_for,
                          overrides_match, to_markdown)
 from mdsph.config import _parse_value
 

@@ -16,11 +16,11 @@ from mdsph.artefacts import (SCHEMA_VERSIONS, atomic_path, atomic_write_json, in
                              read_artefact, sha256_file)
 from mdsph.cards import check_card
 from mdsph.errors import ArtefactError, MdsphError
+from mdsph.stages import MD_STAGES as STAGES  # the artefacts fit reads, one per MD stage
+from mdsph.stages import stage as stage_spec
 
 from . import fitting as F
 from .config import FitConfig
-
-STAGES = ("equilibrate", "tensile", "bulk", "conductivity", "expansion")
 
 #: accepted spellings of the `unit` attribute of the datasets read (absent: accepted)
 _UNITS = {"Pa": {"Pa"}, "m": {"m"}, "K": {"K"}, "s": {"s"},
@@ -140,7 +140,7 @@ def _take(inp: StageInput, ds, name: str, unit: str | None) -> None:
 
 def read_stage(stage: str, path: Path, config_path: str | None) -> StageInput:
     path = _resolve(path, config_path)
-    doc = read_artefact(path, f"mdsph.{stage}")
+    doc = read_artefact(path, stage_spec(stage).summary_schema)
     summary_path = path / "summary.json" if path.is_dir() else path
     inp = StageInput(stage, summary_path, doc, summary_path.parent / "data.h5")
     return inp
@@ -454,7 +454,8 @@ def results_summary(r: dict, card: dict) -> dict:
     return out
 
 
-def run_fit(cfg: FitConfig, resolved: dict, out_dir: Path, config_path: str | None, quiet: bool) -> dict:
+def run_fit(cfg: FitConfig, resolved: dict, out_dir: Path, config_path: str | None, quiet: bool, *,
+            force: bool = False, resume: bool = True) -> dict:
     ins = read_inputs(cfg, config_path)        # all reads first
     r = compute(cfg, ins)                      # all fits, all checks
     card = build_card(cfg, ins, r, config_path)

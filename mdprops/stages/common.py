@@ -1,10 +1,9 @@
 """Shared stage plumbing: reading the equilibrated state, HDF5/plot writing, results base."""
 from __future__ import annotations
 
-import json
 import shutil
 from pathlib import Path
-from typing import Any, Optional
+from typing import Optional
 
 import numpy as np
 from pydantic import Field
@@ -12,6 +11,7 @@ from pydantic import Field
 from mdsph.artefacts import SCHEMA_VERSIONS, atomic_path, input_record, read_artefact, sha256_file
 from mdsph.config import StrictModel, validate
 from mdsph.errors import ArtefactError
+
 
 from ..forcefield import LennardJones, ReaxFF
 from ..settings import RunSettings
@@ -110,28 +110,6 @@ def read_info(path: Path) -> dict[str, float]:
     """The ``print ... file`` info line written by our scripts."""
     parts = Path(path).read_text().split()
     return {parts[i]: float(parts[i + 1]) for i in range(0, len(parts) - 1, 2)}
-
-
-def task_done(workdir: Path, script: Optional[str] = None, name: str = "run") -> Optional[dict]:
-    """The done marker of a finished independent run, or None. With ``script``, a finished run is
-    only reused when it was made by exactly that input (a changed config reruns it)."""
-    p = Path(workdir) / "done.json"
-    if script is not None:
-        inp = Path(workdir) / f"{name}.in"
-        if not inp.exists() or inp.read_text() != script:
-            return None
-    if p.exists():
-        try:
-            return json.loads(p.read_text())
-        except ValueError:
-            return None
-    return None
-
-
-def mark_done(workdir: Path, info: dict[str, Any]) -> None:
-    from mdsph.artefacts import atomic_write_json
-
-    atomic_write_json(Path(workdir) / "done.json", info)
 
 
 def data_box(path: Path) -> tuple[float, float, float]:

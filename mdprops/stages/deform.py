@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
@@ -25,7 +24,7 @@ from ..chain import ChainedRun, chained_thermo, checkpoint_interval, parts_of, r
 from ..cluster import is_batch, task_settings
 from ..executor import map_tasks
 from ..settings import choose_threads, choose_workers
-from ..units import ANGSTROM, ATM, FS
+from ..units import ATM, FS
 from .common import EquilibratedState, StageBase, figure, reset_work, save_figure, write_h5
 
 

@@ -147,7 +147,6 @@ def minimize_input(cfg: EquilibrateConfig) -> str:
 
 def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = False, force: bool = False,
                     config_path: Optional[str] = None) -> dict:
-    t0 = time.perf_counter()
     out_dir = Path(out_dir)
     work = reset_work(out_dir, force)
     ff = cfg.force_field
@@ -171,7 +170,7 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
         script = minimize_input(cfg)
         with progress_bar("equilibrate: minimise", total=1, quiet=quiet) as bar:
             if is_batch(cfg.run):
-                from ..plan import structure_atoms
+                from ..structure import structure_atoms
 
                 task = SegmentTask(str(work), "min", script, task_settings(cfg.run).model_dump(), 1, cfg.thermo_every)
                 map_tasks(run_segment_part, [task], cfg.run, label="equilibrate min", quiet=True,
@@ -195,7 +194,6 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
         for k, seg in enumerate(cfg.segments):
             end = begin + seg.steps
             done = work / f"seg{k}.info"
-            dt_fs = seg.timestep_s / FS
             logs = sorted(work.glob(f"seg{k}.p*.log"), key=lambda p: int(p.name.split(".p")[1].split(".")[0]))
             spec_path = work / f"seg{k}.spec.json"
             spec = {"segment": seg.model_dump(mode="json"), "begin": begin,

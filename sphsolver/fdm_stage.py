@@ -1,21 +1,14 @@
-"""``mdsph fdm CONFIG``: 1D finite-difference reference for layered bars with held end
-temperatures (the paper's FDM of Sec. 5). Numerics in ``sphsolver/fdm.py``, config model in
-``sphsolver/fdm_config.py``; this module resolves materials, runs, writes ``data.h5`` and
-``plots/temperature.png`` (run_stage writes ``summary.json``). See docs/fdm.md."""
+"""The ``fdm`` stage: 1D finite-difference reference for layered bars with held end temperatures
+(the paper's FDM of Sec. 5). Numerics in ``sphsolver/fdm.py``, config model in
+``sphsolver/fdm_config.py``; this driver resolves materials, runs, writes ``data.h5`` and
+``plots/temperature.png`` (the stage machinery writes ``summary.json``). See docs/fdm.md."""
 from __future__ import annotations
 
 import math
 import time as _time
 from pathlib import Path
-from typing import List, Optional
 
-import typer
-
-from . import registry
-from .main import ForceOpt, OutOpt, QuietOpt, SetOpt, app
-from .stage import run_stage
-
-registry.register("fdm: 1D layered-bar reference", "sphsolver.fdm_config:FDMConfig")
+from mdsph.progress import info
 
 THERMAL_KEYS = ("density", "specific_heat", "conductivity")
 
@@ -113,7 +106,8 @@ def _check_cost(cfg, config_path: str) -> None:
                          f"{lim.max_node_steps:.3g}; raise it with --set limits.max_node_steps={steps * cfg.nodes:.3g}")
 
 
-def run_fdm(cfg, resolved: dict, out_dir: Path, config_path: str, quiet: bool) -> dict:
+def run_fdm(cfg, resolved: dict, out_dir: Path, config_path: str, quiet: bool, *, force: bool = False,
+            resume: bool = True) -> dict:
     """Stage driver: materials -> grid -> solve -> data.h5 + plot; returns run_stage's payload."""
     import h5py
     import numpy as np
@@ -189,23 +183,5 @@ def run_fdm(cfg, resolved: dict, out_dir: Path, config_path: str, quiet: bool) -
                    for layer, p in zip(cfg.layers, props)],
         "outputs": per_time,
     }
-    if not quiet:
-        typer.echo(f"fdm: {cfg.nodes} nodes, {sol.n_steps} steps ({cfg.time.scheme}) in {solve_s:.2f} s")
+    info(f"fdm: {cfg.nodes} nodes, {sol.n_steps} steps ({cfg.time.scheme}) in {solve_s:.2f} s", quiet)
     return {"results": results, "files": [h5, plot], "inputs": inputs}
-
-
-@app.command()
-def fdm(config: Path = typer.Argument(..., help="FDM YAML (configs/fdm/*.yaml, docs/fdm.md)"),
-        out: Optional[Path] = OutOpt, set_: Optional[List[str]] = SetOpt,
-        quiet: bool = QuietOpt, force: bool = ForceOpt):
-    """1D finite-difference reference: layered bar, held end temperatures, harmonic interfaces.
-
-    Keys (SI): name, description, layers[{name, thickness, material{card | density,
-    specific_heat, conductivity}}], nodes, initial_temperature, left_temperature,
-    right_temperature, time{end, dt, scheme (crank_nicolson|backward_euler|explicit),
-    startup_steps, outputs}, mass_scaling{factor, layers}. Writes data.h5 (/x, /time,
-    /temperature, /material_id, ...), plots/temperature.png, summary.json.
-    """
-    from sphsolver.fdm_config import FDMConfig
-
-    run_stage("fdm", config, FDMConfig, run_fdm, out=out, overrides=set_ or [], quiet=quiet, force=force)

@@ -31,14 +31,11 @@ import time
 from pathlib import Path
 from typing import Any, Literal, Optional, Union
 
-import yaml
 from pydantic import Field, PositiveFloat, PositiveInt, field_validator, model_validator
 
-from .config import SafeName, StrictModel, _parse_value, apply_override, read_yaml, validate
-from .errors import ConfigError, MdsphError
-
-#: stages a study can drive (the ``mdsph`` sub-commands that take ``CONFIG --set --out``)
-STAGES = ("simulate", "fit", "equilibrate", "tensile", "bulk", "conductivity", "expansion")
+from mdsph.config import SafeName, StrictModel, _parse_value, apply_override, read_yaml, validate
+from mdsph.errors import ConfigError, MdsphError
+from mdsph.stages import STUDY_STAGES as STAGES
 
 _AGGREGATES = {"max": max, "min": min, "sum": sum, "mean": lambda v: sum(v) / len(v),
                "last": lambda v: v[-1], "first": lambda v: v[0]}
@@ -422,18 +419,10 @@ def point_is_done(out: Path, stage: str, config_path: str, overrides: list[str])
 
 
 def stage_model(stage: str):
-    """The config model of a stage (for checking every point before anything runs), or None."""
-    if stage == "simulate":
-        from sphsolver.scene import Scene
-        return Scene
-    try:
-        from cli import registry
-        for title, model in registry.models():
-            if title.split(":")[0].strip() == stage:
-                return model
-    except Exception:  # a stage module that cannot be imported is reported by the stage itself
-        return None
-    return None
+    """The config model of a stage (for checking every point before anything runs)."""
+    from .registry import config_model
+
+    return config_model(stage)
 
 
 def check_points(cfg: StudyConfig, study_path: Path, base: Path, points: list[dict]) -> None:
@@ -448,8 +437,6 @@ def check_points(cfg: StudyConfig, study_path: Path, base: Path, points: list[di
                 apply_override(d, ov, source=f"{study_path}: point {k}:")
             except ConfigError as exc:
                 raise ConfigError(f"{exc} (base config {base})") from None
-        if model is None:
-            continue
         try:
             validate(model, d, f"{base} (with the overrides of point {k}: {', '.join(overrides_for(cfg.fixed, point))})")
         except ConfigError as exc:
@@ -492,7 +479,7 @@ def make_plots(cfg: StudyConfig, rows: list[dict], out_dir: Path) -> list[Path]:
         name = re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
         path = out_dir / "plots" / f"{name}.png"
         path.parent.mkdir(parents=True, exist_ok=True)
-        from .artefacts import atomic_path
+        from mdsph.artefacts import atomic_path
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=110, format="png")
         plt.close(fig)
@@ -503,8 +490,8 @@ def make_plots(cfg: StudyConfig, rows: list[dict], out_dir: Path) -> list[Path]:
 def run_study(cfg: StudyConfig, out_dir: Path, *, study_path: str, quiet: bool = False,
               force: bool = False) -> dict:
     """Run (or resume) every point; write the tables and plots. Returns the stage payload."""
-    from .artefacts import atomic_write_text, input_record
-    from .progress import info
+    from mdsph.artefacts import atomic_write_text, input_record
+    from mdsph.progress import info
 
     study_path_p = Path(study_path)
     base = cfg.config if cfg.config.is_absolute() else study_path_p.parent / cfg.config
@@ -513,7 +500,7 @@ def run_study(cfg: StudyConfig, out_dir: Path, *, study_path: str, quiet: bool =
                           f"(paths are relative to the study file)")
     n_points = count_points(cfg.sweep, cfg.mode, cfg.linked)
     if n_points > cfg.max_points:
-        from .errors import LimitError
+        from mdsph.errors import LimitError
 
         raise LimitError(f"{study_path}: key 'sweep': the {cfg.mode} has {n_points:.3g} points, above "
                          f"max_points = {cfg.max_points}; sweep fewer values or raise it with "
@@ -614,31 +601,9 @@ def _map(tasks: list[dict], workers: int, quiet: bool, label: str) -> list[dict]
     """Run the points: serially for one worker, else a local process pool (the MD executor)."""
     if not tasks:
         return []
-    try:
-        from mdprops.executor import map_tasks
-        from mdprops.settings import RunSettings
-    except ImportError:  # pragma: no cover - mdprops always ships with mdsph
-        map_tasks = None
-    if map_tasks is not None:
-        settings = RunSettings(threads=1, executor={"kind": "serial" if workers == 1 else "process",
-                                                    "workers": workers})
-        return map_tasks(run_point, tasks, settings, label=label, quiet=quiet)
-    from concurrent.futures import ProcessPoolExecutor  # pragma: no cover
-    if workers == 1:  # pragma: no cover
-        return [run_point(t) for t in tasks]
-    with ProcessPoolExecutor(max_workers=workers) as pool:  # pragma: no cover
-        return list(pool.map(run_point, tasks))
+    from mdprops.executor import map_tasks
+    from mdprops.settings import RunSettings
 
-
-def dump_example() -> str:
-    """An example study file (documentation)."""
-    return yaml.safe_dump({
-        "name": "rod_dx", "stage": "simulate", "config": "../sph/rod1d_heat.yaml",
-        "fixed": {"numerics.threads": 1},
-        "sweep": {"resolution.dx": [0.04, 0.02, 0.01], "resolution.h": [0.072, 0.036, 0.018]},
-        "linked": [["resolution.dx", "resolution.h"]],
-        "metrics": [{"name": "err_100s_K", "path": "results.errors_vs_reference.axis.1.max_abs_temperature_error_K"},
-                    "results.integration_s"],
-        "cost": "wall_time_s",
-        "plots": [{"x": "wall_time_s", "y": "err_100s_K", "logx": True, "logy": True}],
-    }, sort_keys=False)
+    settings = RunSettings(threads=1, executor={"kind": "serial" if workers == 1 else "process",
+                                                "workers": workers})
+    return map_tasks(run_point, tasks, settings, label=label, quiet=quiet)
