@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from mdsph.artefacts import atomic_path
-from mdsph.config import StrictModel
+from mdsph.config import InputPathField, StrictModel
 from mdsph.errors import ConfigError
 
 from .units import ANGSTROM, GRAM_PER_MOL
@@ -56,7 +56,7 @@ class RandomGasStructure(StrictModel):
 
 class DataFileStructure(StrictModel):
     kind: Literal["data"] = "data"
-    path: str = Field(..., description="LAMMPS data file (atom_style charge)")
+    path: str = InputPathField(..., description="LAMMPS data file (atom_style charge)")
     replicate: list[int] = Field([1, 1, 1], min_length=3, max_length=3)
 
 

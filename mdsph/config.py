@@ -279,14 +279,80 @@ def validate(model: type[BaseModel], data: dict, path: Path | str):
 
 
 def load_config(path: Path | str, model: type[BaseModel], overrides: list[str] | None = None):
-    """Read, override and validate a config. Returns ``(model_instance, resolved_dict)``."""
+    """Read, override and validate a config; resolve its input paths (:func:`resolve_input_paths`).
+    Returns ``(model_instance, resolved_dict)``; the dict keeps the paths as written."""
     path = Path(path)
     data = read_yaml(path)
     data = copy.deepcopy(data)
     for ov in overrides or []:
         apply_override(data, ov, source=f"{path}: --set")
     cfg = validate(model, data, path)
-    return cfg, cfg.model_dump(mode="json")
+    resolved = cfg.model_dump(mode="json")
+    resolve_input_paths(cfg, path, [ov.partition("=")[0].strip() for ov in overrides or []])
+    return cfg, resolved
+
+
+# ------------------------------------------------------------------- the path rule
+#: ``json_schema_extra`` of a field that names an input file or run directory
+INPUT_PATH = {"path_rule": "relative to the config file"}
+
+
+def InputPathField(default: Any = ..., *, description: str = "", **kw) -> Any:
+    """A config field holding an input path (card, run directory, data file, base config).
+
+    The one path rule of every stage: a relative path written in a config file is relative to
+    that file's directory; one given on the command line (``--set key=path``) is relative to
+    the working directory, like any shell argument. Absolute paths are kept."""
+    return Field(default, description=(description + " (relative to the config file)").strip(),
+                 json_schema_extra=INPUT_PATH, **kw)
+
+
+def resolve_input_path(value: Path | str, config_path: Path | str | None, *, from_command_line: bool = False,
+                       key: str = "") -> Path:
+    """The path rule for one value (see :func:`InputPathField`).
+
+    Legacy configs wrote paths relative to the working directory: a relative path that does not
+    exist beside the config file but does from the working directory is still accepted, with a
+    note naming the key, so old configs keep running while they are rewritten."""
+    p = Path(value)
+    if p.is_absolute() or config_path is None or from_command_line:
+        return p if p.is_absolute() else Path.cwd() / p
+    beside = Path(config_path).parent / p
+    if not beside.exists() and p.exists():
+        from .progress import console
+
+        console.print(f"[yellow]note[/]: {config_path}: key '{key}': '{p}' is not beside the config file; using it "
+                      f"relative to the working directory (legacy; write it relative to the config file: "
+                      f"docs/architecture.md, the path rule)", highlight=False, soft_wrap=True)
+        return Path.cwd() / p
+    return beside
+
+
+def resolve_input_paths(cfg: BaseModel, config_path: Path | str | None, override_keys: list[str] = ()) -> None:
+    """Apply the path rule to every :func:`InputPathField` of ``cfg`` (nested models, lists and
+    dicts of models included), in place."""
+    keys = set(override_keys)
+
+    def walk(node, prefix: str) -> None:
+        if isinstance(node, BaseModel):
+            for name, field in type(node).model_fields.items():
+                value = getattr(node, name)
+                key = f"{prefix}{name}"
+                extra = field.json_schema_extra
+                if isinstance(extra, dict) and extra.get("path_rule") and isinstance(value, (str, Path)):
+                    cmd = any(key == k or key.startswith(k + ".") for k in keys)
+                    new = resolve_input_path(value, config_path, from_command_line=cmd, key=key)
+                    object.__setattr__(node, name, new if isinstance(value, Path) else str(new))
+                else:
+                    walk(value, key + ".")
+        elif isinstance(node, (list, tuple)):
+            for i, v in enumerate(node):
+                walk(v, f"{prefix}{i}.")
+        elif isinstance(node, dict):
+            for k, v in node.items():
+                walk(v, f"{prefix}{k}.")
+
+    walk(cfg, "")
 
 
 # ------------------------------------------------------------------- documentation

@@ -33,7 +33,7 @@ from typing import Any, Literal, Optional, Union
 
 from pydantic import Field, PositiveFloat, PositiveInt, field_validator, model_validator
 
-from mdsph.config import SafeName, StrictModel, _parse_value, apply_override, read_yaml, validate
+from mdsph.config import InputPathField, SafeName, StrictModel, _parse_value, apply_override, read_yaml, validate
 from mdsph.errors import ConfigError, MdsphError
 from mdsph.stages import STUDY_STAGES as STAGES
 
@@ -64,7 +64,7 @@ class StudyConfig(StrictModel):
     name: str = Field(description="study name (shown in logs and plot titles; the default output dir is runs/study/<study file name>)")
     description: str = ""
     stage: Literal[STAGES] = Field(description="the mdsph stage every point runs")
-    config: Path = Field(description="base config of that stage (relative to the study file)")
+    config: Path = InputPathField(description="base config of that stage")
     fixed: dict[str, Any] = Field(default_factory=dict,
                                   description="overrides applied to every point: dotted key -> value")
     sweep: dict[str, list[Any]] = Field(description="dotted config key -> list of values")

@@ -1,5 +1,5 @@
-"""Continuum solvers of mdsph: SPH kernels, the thermal (and later thermo-mechanical) SPH
-solver, and reference solvers (analytical series, finite differences).
+"""Continuum solvers of mdsph: SPH kernels, the thermal and thermo-mechanically coupled SPH
+solvers (TMC-SPH), and reference solvers (analytical series, finite differences).
 
 Layout: ``kernels/`` holds the numba-compiled physics over plain arrays; ``scene`` the
 validated scene model; ``particles`` turns a scene into arrays; ``thermal`` drives the heat

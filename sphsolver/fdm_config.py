@@ -11,11 +11,11 @@ from typing import Literal, Optional
 
 from pydantic import Field, PositiveFloat, field_validator, model_validator
 
-from mdsph.config import StrictModel, TimeWindow
+from mdsph.config import InputPathField, StrictModel, TimeWindow
 
 
 class LayerMaterial(StrictModel):
-    card: Optional[Path] = Field(None, description="material card JSON (mdsph.material_card); inline keys override it")
+    card: Optional[Path] = InputPathField(None, description="material card JSON (mdsph.material_card); inline keys override it")
     density: Optional[PositiveFloat] = Field(None, description="rho [kg/m^3]")
     specific_heat: Optional[PositiveFloat] = Field(None, description="c [J/(kg K)]")
     conductivity: Optional[PositiveFloat] = Field(None, description="k [W/(m K)]")

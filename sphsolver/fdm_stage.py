@@ -8,6 +8,7 @@ import math
 import time as _time
 from pathlib import Path
 
+from mdsph.config import resolve_input_path
 from mdsph.progress import info
 
 THERMAL_KEYS = ("density", "specific_heat", "conductivity")
@@ -20,7 +21,6 @@ def resolve_layer_materials(cfg, config_path: str) -> tuple[list[dict], list[dic
     from mdsph.cards import read_card
     from mdsph.errors import ArtefactError, ConfigError
 
-    base = Path(config_path).parent
     scaled = set(cfg.mass_scaling.layers) if cfg.mass_scaling.layers is not None else {layer.name for layer in cfg.layers}
     props, inputs = [], []
     for i, layer in enumerate(cfg.layers):
@@ -28,9 +28,7 @@ def resolve_layer_materials(cfg, config_path: str) -> tuple[list[dict], list[dic
         p: dict = {}
         source = "inline"
         if mat.card is not None:
-            card = Path(mat.card)
-            if not card.is_absolute() and (base / card).exists():
-                card = base / card
+            card = resolve_input_path(mat.card, config_path, key=f"layers.{i}.material.card")
             try:
                 card_props = read_card(card)
             except ArtefactError as exc:

@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 from pydantic import Field, PositiveFloat  # noqa: E402
 
 from mdsph.artefacts import atomic_path, atomic_write_text, input_record, read_artefact  # noqa: E402
-from mdsph.config import StrictModel  # noqa: E402
+from mdsph.config import InputPathField, StrictModel  # noqa: E402
 from mdsph.errors import ArtefactError  # noqa: E402
 
 from .compare import fdm_profile, max_midline_difference  # noqa: E402
@@ -23,10 +23,10 @@ from .output import open_trajectory, output_index, read_particle_fields, read_pr
 
 class InsulationReportConfig(StrictModel):
     name: str = "insulation_report"
-    bare: Path = Field(description="simulate run dir of the bare aluminium plate")
-    insulated: Path = Field(description="simulate run dir of the polyimide-insulated plate")
-    fdm_bare: Path = Field(description="fdm run dir, bare bar (the fine reference)")
-    fdm_insulated: Path = Field(description="fdm run dir, insulated bar (the fine reference)")
+    bare: Path = InputPathField(description="simulate run dir of the bare aluminium plate")
+    insulated: Path = InputPathField(description="simulate run dir of the polyimide-insulated plate")
+    fdm_bare: Path = InputPathField(description="fdm run dir, bare bar (the fine reference)")
+    fdm_insulated: Path = InputPathField(description="fdm run dir, insulated bar (the fine reference)")
     probe: str = Field("midline", description="line probe along the plate's horizontal centre line")
     times: list[float] = Field(default_factory=lambda: [5.0, 10.0, 25.0, 50.0], description="report times [s]")
     interface_x: PositiveFloat = Field(0.05, description="polyimide/aluminium interface position [m]")

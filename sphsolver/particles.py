@@ -9,6 +9,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from mdsph.cards import read_card
+from mdsph.config import resolve_input_path
 from mdsph.errors import ArtefactError, ConfigError
 
 from .cells import cell_extents, cell_volumes
@@ -113,10 +114,7 @@ def resolve_material(name: str, mat, scene_path: Path | None) -> ResolvedMateria
     source = "inline"
     sha = None
     if mat.card is not None:
-        card_path = Path(mat.card)
-        if not card_path.is_absolute() and scene_path is not None and not card_path.exists():
-            alt = Path(scene_path).parent / card_path
-            card_path = alt if alt.exists() else card_path
+        card_path = resolve_input_path(mat.card, scene_path, key=f"materials.{name}.card")
         try:
             props.update(read_card(card_path))
         except ArtefactError as exc:
@@ -317,7 +315,6 @@ def _mechanics(scene: Scene, ps: ParticleSet, where: str) -> None:
     ps.youngs = np.where(mech, E, 0.0)
     ps.nu = nu
     ps.shear = np.where(mech, ps.youngs / (2.0 * (1.0 + nu)), 0.0)
-    ps.bulk_modulus = np.where(mech, ps.bulk_modulus, ps.bulk_modulus)
     ps.alpha = np.where(np.isfinite(ps.alpha), ps.alpha, 0.0)
     ps.yield_stress = ys
     ps.model = model

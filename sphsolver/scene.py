@@ -12,7 +12,7 @@ from typing import Literal, Optional, Union
 
 from pydantic import Field, PositiveFloat, PositiveInt, model_validator
 
-from mdsph.config import SafeName, StrictModel, TimeWindow
+from mdsph.config import InputPathField, SafeName, StrictModel, TimeWindow
 
 
 class Resolution(StrictModel):
@@ -39,7 +39,7 @@ class Resolution(StrictModel):
 
 
 class Material(StrictModel):
-    card: Optional[Path] = Field(None, description="material card JSON (mdsph.material_card); inline keys override it")
+    card: Optional[Path] = InputPathField(None, description="material card JSON (mdsph.material_card); inline keys override it")
     density: Optional[PositiveFloat] = Field(None, description="rho [kg/m^3]")
     specific_heat: Optional[PositiveFloat] = Field(None, description="c_v [J/(kg K)]")
     conductivity: Optional[PositiveFloat] = Field(None, description="kappa [W/(m K)]")

@@ -15,7 +15,6 @@ from . import _threads
 from ._threads import set_threads
 from .cost import check_size, check_steps, estimate_particles
 from .coupled import CoupledRunner, energies, initial_state, mechanical_limit, run_coupled
-from .kernels.solid import von_mises
 from .particles import build_particles
 from .scene import Scene
 from .output import read_first_frame, open_trajectory, read_probe_history, read_series
@@ -32,7 +31,7 @@ def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
     sig = runner.sigma
     comps = VOIGT[dim]
     stress = np.stack([sig[:, a, b] for a, b in comps], axis=1)
-    vm = np.array([von_mises(st.S[i]) for i in range(ps.n)]) if ps.n < 2000 else _vm(st.S)
+    vm = von_mises_field(st.S)
     return {
         "temperature": st.T.copy(),
         "displacement": st.x[:, :dim] - ps.x,
@@ -48,7 +47,9 @@ def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
     }
 
 
-def _vm(S):
+def von_mises_field(S: np.ndarray) -> np.ndarray:
+    """Equivalent stress sqrt(3/2 S:S) [Pa] of every particle's deviatoric stress S (n, 3, 3);
+    the same formula as the kernels' per-particle ``von_mises``."""
     return np.sqrt(1.5 * np.einsum("iab,iab->i", S, S))
 
 

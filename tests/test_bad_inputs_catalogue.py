@@ -43,8 +43,8 @@ def small_plate() -> dict:
 @pytest.fixture(scope="module")
 def world(tmp_path_factory):
     """Good inputs the cases corrupt: a finished small simulate run, a material card, and
-    synthetic MD artefacts for fit (written by mdprops.fit.synthetic)."""
-    from mdprops.fit.synthetic import Synthetic, fit_config_text, write_all
+    synthetic MD artefacts for fit (written by tests/support/synthetic_md.py)."""
+    from support.synthetic_md import Synthetic, fit_config_text, write_all
 
     root = tmp_path_factory.mktemp("catalogue")
     scene = write_yaml(root / "good_scene.yaml", small_plate())
@@ -81,7 +81,7 @@ class Ctx:
         return dst
 
     def fit_cfg(self, **replace) -> Path:
-        from mdprops.fit.synthetic import fit_config_text
+        from support.synthetic_md import fit_config_text
 
         dirs = dict(self.world["md"])
         dirs.update(replace)

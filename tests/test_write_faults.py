@@ -172,7 +172,7 @@ def test_simulate_write_fault_leaves_a_consistent_run(finished_simulate, tmp_pat
 
 
 def test_fit_card_write_fault_keeps_the_finished_card(tmp_path):
-    from mdprops.fit.synthetic import Synthetic, fit_config_text, write_all
+    from support.synthetic_md import Synthetic, fit_config_text, write_all
 
     dirs = write_all(tmp_path / "md", Synthetic(seed=5))
     cfg = tmp_path / "fit.yaml"

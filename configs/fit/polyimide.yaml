@@ -8,11 +8,11 @@
 name: polyimide_md
 description: superelastic polyimide, fitted by mdsph fit from the full-scale ReaxFF MD runs
 inputs:
-  equilibrate: runs/equilibrate/polyimide
-  tensile: runs/tensile/polyimide
-  bulk: runs/bulk/polyimide
-  conductivity: runs/conductivity/polyimide
-  expansion: runs/expansion/polyimide
+  equilibrate: ../../runs/equilibrate/polyimide
+  tensile: ../../runs/tensile/polyimide
+  bulk: ../../runs/bulk/polyimide
+  conductivity: ../../runs/conductivity/polyimide
+  expansion: ../../runs/expansion/polyimide
 density: {tail_fraction: 0.2}
 tensile:
   window: {lower: 0.0, upper: 0.05, trim_start: 0.0, trim_end: 0.0}

@@ -4,11 +4,11 @@
 name: polyimide_md_smoke
 description: polyimide card fitted from the smoke MD chain (NOT physical; pipeline check only)
 inputs:
-  equilibrate: runs/equilibrate/equilibrate_smoke
-  tensile: runs/tensile/tensile_smoke
-  bulk: runs/bulk/bulk_smoke
-  conductivity: runs/conductivity/conductivity_smoke
-  expansion: runs/expansion/expansion_smoke
+  equilibrate: ../../runs/equilibrate/equilibrate_smoke
+  tensile: ../../runs/tensile/tensile_smoke
+  bulk: ../../runs/bulk/bulk_smoke
+  conductivity: ../../runs/conductivity/conductivity_smoke
+  expansion: ../../runs/expansion/expansion_smoke
 density: {tail_fraction: 0.5}        # smoke traces are short
 tensile:
   window: {lower: null, upper: null, trim_start: 0.0, trim_end: 0.0}

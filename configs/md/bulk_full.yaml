@@ -1,7 +1,7 @@
 # Full scale, paper: x, y, z at 5e-6 /fs up to +2.5% volume (16,530 steps of 0.1 fs), 8 seeds.
 name: bulk_full
 smoke: false
-input: runs/equilibrate/equilibrate_full
+input: ../../runs/equilibrate/equilibrate_full
 seeds: [101, 202, 303, 404, 505, 606, 707, 808]
 temperature_K: 300
 strain_rate_per_s: 5.0e9

@@ -1,7 +1,7 @@
 # Smoke: 2 seeds to +2.5% volume in ~200 steps (strain rate raised; not physical).
 name: bulk_smoke
 smoke: true
-input: runs/equilibrate/equilibrate_smoke
+input: ../../runs/equilibrate/equilibrate_smoke
 seeds: [101, 202]
 temperature_K: 300
 strain_rate_per_s: 1.65e11

@@ -2,7 +2,7 @@
 # The paper gives no run length; 1 ns of exchange in 10 blocks after 10 ps NVT is our choice.
 name: conductivity_full
 smoke: false
-input: runs/equilibrate/equilibrate_full
+input: ../../runs/equilibrate/equilibrate_full
 temperature_K: 300
 equilibration_steps: 100000
 tdamp_s: 1.0e-14

@@ -1,7 +1,7 @@
 # Smoke: 100 NVT + 400 NVE steps with exchange every 10 steps, 2 blocks (not converged, not physical).
 name: conductivity_smoke
 smoke: true
-input: runs/equilibrate/equilibrate_smoke
+input: ../../runs/equilibrate/equilibrate_smoke
 temperature_K: 300
 equilibration_steps: 100
 exchange_every: 10

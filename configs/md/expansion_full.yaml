@@ -2,7 +2,7 @@
 # "10 K to 100 K in 10 K steps"), 100,000 steps of 0.1 fs each (20k ramp + 80k hold).
 name: expansion_full
 smoke: false
-input: runs/equilibrate/equilibrate_full
+input: ../../runs/equilibrate/equilibrate_full
 reference_temperature_K: 300
 pressure_Pa: 101325
 temperatures_K: [310, 320, 330, 340, 350, 360, 370, 380, 390, 400]

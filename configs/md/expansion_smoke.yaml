@@ -2,7 +2,7 @@
 # 4 points so that the fit stage can make its quadratic L(T) fit).
 name: expansion_smoke
 smoke: true
-input: runs/equilibrate/equilibrate_smoke
+input: ../../runs/equilibrate/equilibrate_smoke
 reference_temperature_K: 300
 pressure_Pa: 101325
 temperatures_K: [330, 360, 390]

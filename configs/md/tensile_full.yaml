@@ -1,7 +1,7 @@
 # Full scale, paper: x at 5e-6 /fs (5e9 /s), NVE, 100,000 steps of 0.1 fs (5% strain), 8 seeds.
 name: tensile_full
 smoke: false
-input: runs/equilibrate/equilibrate_full
+input: ../../runs/equilibrate/equilibrate_full
 seeds: [101, 202, 303, 404, 505, 606, 707, 808]
 temperature_K: 300
 strain_rate_per_s: 5.0e9

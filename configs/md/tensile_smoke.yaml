@@ -1,7 +1,7 @@
 # Smoke: 2 seeds x 200 steps on the smoke equilibrate output (strain rate raised so the run strains 1%).
 name: tensile_smoke
 smoke: true
-input: runs/equilibrate/equilibrate_smoke
+input: ../../runs/equilibrate/equilibrate_smoke
 seeds: [101, 202]
 temperature_K: 300
 strain_rate_per_s: 2.0e11

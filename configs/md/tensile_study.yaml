@@ -5,7 +5,7 @@
 # strain range do to the small-strain modulus and its spread across seeds.
 name: tensile_study
 smoke: false
-input: runs/equilibrate/density_1x1x1
+input: ../../runs/equilibrate/density_1x1x1
 seeds: [101, 202, 303]
 temperature_K: 300
 strain_rate_per_s: 2.0e11

@@ -6,7 +6,7 @@ from typing import Literal, Optional
 
 from pydantic import Field, PositiveFloat, model_validator
 
-from mdsph.config import StrictModel
+from mdsph.config import InputPathField, StrictModel
 
 #: the quoting temperature of the single alpha: the T (with T0 = 300 K) at which the paper's
 #: L(T) gives its tabulated 4.723e-5 /K (docs/fit.md, "Which T the paper's alpha belongs to")
@@ -14,11 +14,11 @@ PAPER_ALPHA_TEMPERATURE = 389.0
 
 
 class Inputs(StrictModel):
-    equilibrate: Path = Field(description="equilibrate run directory (or its summary.json)")
-    tensile: Path = Field(description="tensile run directory (or its summary.json)")
-    bulk: Path = Field(description="bulk run directory (or its summary.json)")
-    conductivity: Path = Field(description="conductivity run directory (or its summary.json)")
-    expansion: Path = Field(description="expansion run directory (or its summary.json)")
+    equilibrate: Path = InputPathField(description="equilibrate run directory (or its summary.json)")
+    tensile: Path = InputPathField(description="tensile run directory (or its summary.json)")
+    bulk: Path = InputPathField(description="bulk run directory (or its summary.json)")
+    conductivity: Path = InputPathField(description="conductivity run directory (or its summary.json)")
+    expansion: Path = InputPathField(description="expansion run directory (or its summary.json)")
 
 
 class Window(StrictModel):

@@ -56,12 +56,9 @@ class StageInput:
 
 
 def _resolve(path: Path, config_path: str | None) -> Path:
-    p = Path(path)
-    if not p.is_absolute() and not p.exists() and config_path:
-        alt = Path(config_path).parent / p
-        if alt.exists():
-            return alt
-    return p
+    from mdsph.config import resolve_input_path
+
+    return resolve_input_path(path, config_path, key="inputs")
 
 
 def _same_lengths(inp: StageInput, names: list[str]) -> None:

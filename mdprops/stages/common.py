@@ -9,7 +9,7 @@ import numpy as np
 from pydantic import Field
 
 from mdsph.artefacts import SCHEMA_VERSIONS, atomic_path, input_record, read_artefact, sha256_file
-from mdsph.config import StrictModel, validate
+from mdsph.config import InputPathField, StrictModel, validate
 from mdsph.errors import ArtefactError
 
 
@@ -20,7 +20,7 @@ from ..settings import RunSettings
 class StageBase(StrictModel):
     name: str = Field(..., description="run name (used in plots)")
     smoke: bool = Field(False, description="reduced smoke config (results not physical)")
-    input: str = Field(..., description="output directory (or summary.json) of the equilibrate stage")
+    input: str = InputPathField(..., description="output directory (or summary.json) of the equilibrate stage")
     timestep_s: float = Field(1e-16, gt=0, description="MD time step (paper: 0.1 fs)")
     thermo_every: int = Field(100, ge=1, description="thermo output interval (steps)")
     run: RunSettings = Field(default_factory=RunSettings)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from mdprops.fit.fitting import window_mask
-from mdprops.fit.synthetic import Synthetic, fit_config_text, write_all
+from support.synthetic_md import Synthetic, fit_config_text, write_all
 
 ROOT = Path(__file__).resolve().parents[2]
 MDSPH = Path(sys.executable).parent / "mdsph"

@@ -5,7 +5,7 @@ import shutil
 import pytest
 
 from fit_helpers import make_inputs, run_mdsph
-from mdprops.fit.synthetic import Synthetic, fit_config_text
+from support.synthetic_md import Synthetic, fit_config_text
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from fit_helpers import ROOT, card, make_inputs, run_mdsph
-from mdprops.fit.synthetic import Synthetic
+from support.synthetic_md import Synthetic
 from test_fit_cards_simulate import run_simulate_with_card
 
 STAGES = ("equilibrate", "tensile", "bulk", "conductivity", "expansion")
@@ -57,8 +57,7 @@ def _md_smoke_configs() -> dict | None:
 @pytest.mark.slow
 def test_md_smoke_chain_fits_into_a_card_simulate_accepts(tmp_path):
     cfgs = _md_smoke_configs()
-    if cfgs is None:
-        pytest.skip("MD stage commands or their smoke configs (configs/md/*smoke*) not available yet")
+    assert cfgs is not None, "every MD stage needs a smoke config (configs/md/*smoke*.yaml) and a command"
     overrides = []
     for s in STAGES:   # the MD stages chain through their default out dirs runs/<stage>/<name>
         r = run_mdsph(s, cfgs[s], "--force", "--quiet", timeout=1800)

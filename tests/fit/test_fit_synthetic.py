@@ -13,7 +13,7 @@ import pytest
 from fit_helpers import K_SIGMA, card, make_inputs, ols_cov, ols_stderr, run_mdsph, window_points
 from mdprops.fit import fitting as F
 from mdprops.fit.config import PAPER_ALPHA_TEMPERATURE
-from mdprops.fit.synthetic import Synthetic
+from support.synthetic_md import Synthetic
 from mdsph.artefacts import sha256_file
 from mdsph.cards import read_card
 

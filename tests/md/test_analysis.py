@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mdprops import analysis, ljref
+from mdprops import analysis
+from support import ljref
 
 
 def test_mp_conductivity_recovers_kappa_from_synthetic_profile():

@@ -8,7 +8,7 @@ import h5py
 import numpy as np
 import pytest
 
-from mdprops import ljref
+from support import ljref
 
 from .conftest import CONFIGS, run_stage
 

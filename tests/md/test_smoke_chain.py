@@ -106,6 +106,16 @@ def test_bulk_artefact(chain):
     assert u["/average/pressure_std"] == "Pa" and u["/seeds/seed_101/pressure"] == "Pa"
     assert 0.025 <= s["results"]["max_volumetric_strain"] < 0.0265
     assert (d / "plots" / "pressure_volume.png").is_file()
+    # the modulus the summary reports is K = -dP/d(dV/V) of the stored curves: refit independently
+    r = s["results"]
+    with h5py.File(d / "data.h5") as h5:
+        ev, p = h5["/average/volumetric_strain"][:], h5["/average/pressure"][:]
+        seeds = {n: (g["volumetric_strain"][:], g["pressure"][:]) for n, g in h5["/seeds"].items()}
+    assert np.isfinite(r["bulk_modulus_linear_Pa"])
+    assert r["bulk_modulus_linear_Pa"] == pytest.approx(-np.polyfit(ev, p, 1)[0], rel=1e-6)
+    k_seeds = [-np.polyfit(e, q, 1)[0] for e, q in seeds.values()]
+    assert sorted(r["bulk_modulus_seeds_Pa"]) == pytest.approx(sorted(k_seeds), rel=1e-6)
+    assert r["bulk_modulus_seed_std_Pa"] == pytest.approx(np.std(k_seeds, ddof=1), rel=1e-6)
 
 
 def test_conductivity_artefact(chain):

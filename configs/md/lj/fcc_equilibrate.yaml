@@ -1,5 +1,5 @@
 # LJ (argon) fcc crystal at T -> 0: box relaxed to zero pressure by CG + box/relax, then a few
-# NVE steps at 0.01 K. Reference for tensile/bulk: static lattice sums (mdprops.ljref).
+# NVE steps at 0.01 K. Reference for tensile/bulk: static lattice sums (tests/support/ljref.py).
 name: lj_fcc
 smoke: true
 structure: {kind: fcc, cells: [4, 4, 4], reduced_density: 1.05}

@@ -1,6 +1,6 @@
 name: lj_gas_expansion
 smoke: true
-input: runs/equilibrate/gas_equilibrate
+input: ../../../runs/equilibrate/gas_equilibrate
 reference_temperature_K: 239.6
 pressure_Pa: 8.3894e5          # rho* kB T0 = 0.02 eps/sigma^3 for argon
 temperatures_K: [299.5, 359.4]

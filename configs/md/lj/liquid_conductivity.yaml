@@ -1,6 +1,6 @@
 name: lj_liquid_kappa
 smoke: true
-input: runs/equilibrate/liquid_equilibrate
+input: ../../../runs/equilibrate/liquid_equilibrate
 temperature_K: 161.73
 equilibration_steps: 2000
 tdamp_s: 1.0e-12

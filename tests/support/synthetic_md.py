@@ -1,7 +1,7 @@
 """Synthetic MD-like artefacts from the paper's published fits, with seeded noise, written in
 exactly the docs/artefacts.md layout (data.h5 + summary.json via mdsph.artefacts).
 
-Used by the tests of ``fit`` and as a stand-in for the MD smoke chain until it exists. The
+Used by the tests of ``fit`` (test-only: not shipped in the packages). The
 paper's curves (Sec. 2)::
 
     sigma_xx = -66.7 eps^2 + 6.39 eps - 0.0128      GPa   (Eq. 5)
