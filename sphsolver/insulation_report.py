@@ -13,7 +13,6 @@ right) and the checks the paper states in words, each number named for what it i
 from __future__ import annotations
 
 from pathlib import Path
-import h5py
 import matplotlib
 
 matplotlib.use("Agg")
@@ -23,20 +22,20 @@ import numpy as np  # noqa: E402
 from pydantic import Field, PositiveFloat  # noqa: E402
 
 from mdsph.artefacts import atomic_path, atomic_write_text, input_record, read_artefact  # noqa: E402
-from mdsph.config import StrictModel  # noqa: E402
+from mdsph.config import InputPathField, StrictModel  # noqa: E402
 from mdsph.errors import ArtefactError  # noqa: E402
-from mdsph.h5md import element  # noqa: E402
 
 from .compare import fdm_profile, max_midline_difference  # noqa: E402
+from .output import open_trajectory, output_index, read_particle_fields, read_probe_field  # noqa: E402
 from .plots import lattice_spacing  # noqa: E402
 
 
 class InsulationReportConfig(StrictModel):
     name: str = "insulation_report"
-    bare: Path = Field(description="simulate run dir of the bare aluminium plate")
-    insulated: Path = Field(description="simulate run dir of the polyimide-insulated plate")
-    fdm_bare: Path = Field(description="fdm run dir, bare bar (the fine reference)")
-    fdm_insulated: Path = Field(description="fdm run dir, insulated bar (the fine reference)")
+    bare: Path = InputPathField(description="simulate run dir of the bare aluminium plate")
+    insulated: Path = InputPathField(description="simulate run dir of the polyimide-insulated plate")
+    fdm_bare: Path = InputPathField(description="fdm run dir, bare bar (the fine reference)")
+    fdm_insulated: Path = InputPathField(description="fdm run dir, insulated bar (the fine reference)")
     probe: str = Field("midline", description="line probe along the plate's horizontal centre line")
     times: list[float] = Field(default_factory=lambda: [5.0, 10.0, 25.0, 50.0], description="report times [s]")
     interface_x: PositiveFloat = Field(0.05, description="polyimide/aluminium interface position [m]")
@@ -46,35 +45,16 @@ class InsulationReportConfig(StrictModel):
 
 
 def _frames(run_dir: Path) -> dict:
-    path = Path(run_dir) / "particles.h5"
-    with h5py.File(path, "r") as f:
-        part = f["particles/all"]
-        x0 = element(part, "initial_position")
-        out = {"time": part["temperature/time"][...], "x0": x0,
-               "material_id": element(part, "material_id"),
-               "mechanical": element(part, "mechanical") if "mechanical" in part else None,
-               "spacing": lattice_spacing(element(part, "thermal_volume"), element(part, "body_id"), x0.shape[1])
-               if "thermal_volume" in part else None}
-        for name in ("temperature", "thermal_strain", "constrained_thermal_stress", "von_mises_stress", "stress"):
-            if name in part:
-                out[name] = part[f"{name}/value"][...]
-    return out
-
-
-def _index(times, t, where):
-    j = int(np.argmin(np.abs(np.asarray(times) - t)))
-    if abs(times[j] - t) > 1e-9 * max(1.0, t):
-        raise ArtefactError(f"{where}: no output at t = {t:g} s (has {list(map(float, times))})")
-    return j
+    fr = read_particle_fields(Path(run_dir) / "particles.h5",
+                              ("temperature", "thermal_strain", "constrained_thermal_stress", "von_mises_stress",
+                               "stress"))
+    fr["spacing"] = lattice_spacing(fr["thermal_volume"], fr["body_id"], fr["x0"].shape[1]) \
+        if fr.get("thermal_volume") is not None else None
+    return fr
 
 
 def _probe_field(run_dir: Path, probe: str, field: str, t: float):
-    path = Path(run_dir) / "particles.h5"
-    with h5py.File(path, "r") as f:
-        grp = f[f"observables/probes/{probe}"]
-        j = _index(grp[f"{field}/time"][...], t, str(path))
-        x = element(f["particles/all"], "initial_position")[:, 0][grp["indices"][...]]
-        return x.astype(float), grp[f"{field}/value"][j].astype(float)
+    return read_probe_field(Path(run_dir) / "particles.h5", probe, field, t)
 
 
 def _check_run(cfg: InsulationReportConfig, key: str, doc: dict) -> None:
@@ -89,7 +69,7 @@ def _check_run(cfg: InsulationReportConfig, key: str, doc: dict) -> None:
         bodies = doc["config"]["bodies"]
         if not bodies or bodies[0].get("reference_temperature") is None and key == "bare":
             raise ArtefactError(f"{where}: its first body has no reference_temperature")
-        with h5py.File(path, "r") as f:
+        with open_trajectory(path) as f:
             part = f["particles/all"]
             for name in ("temperature", "thermal_strain", "constrained_thermal_stress", "von_mises_stress",
                          "material_id", "initial_position"):
@@ -102,7 +82,7 @@ def _check_run(cfg: InsulationReportConfig, key: str, doc: dict) -> None:
                                     f"set 'probe'")
             times = part["temperature/time"][...]
             for t in cfg.times:
-                _index(times, t, f"{where}: {path}")
+                output_index(times, t, f"{where}: {path}")
     except ArtefactError:
         raise
     except (OSError, KeyError, TypeError, ValueError, IndexError) as exc:
@@ -177,7 +157,7 @@ def _make_report(cfg: InsulationReportConfig, out_dir: Path, docs: dict) -> dict
                      fontsize=10)
         for r, t in enumerate(cfg.times):
             for c, (key, fr) in enumerate((("bare", bare), ("insulated", ins))):
-                j_ = _index(fr["time"], t, f"{getattr(cfg, key)}")
+                j_ = output_index(fr["time"], t, f"{getattr(cfg, key)}")
                 ax = axes[r, c]
                 scatter_field(ax, fr["x0"], fr[field][j_], fr["spacing"], cmap="inferno", norm=norm)
                 ax.set_title(f"{key}, t = {t:g} s", fontsize=9)
@@ -192,7 +172,7 @@ def _make_report(cfg: InsulationReportConfig, out_dir: Path, docs: dict) -> dict
 
     # 3. the paper's statements, measured at the last report time
     t_end = cfg.times[-1]
-    jb, ji = _index(bare["time"], t_end, str(cfg.bare)), _index(ins["time"], t_end, str(cfg.insulated))
+    jb, ji = output_index(bare["time"], t_end, str(cfg.bare)), output_index(ins["time"], t_end, str(cfg.insulated))
     x_b, x_i = bare["x0"][:, 0], ins["x0"][:, 0]
     mech_i = ins["mechanical"].astype(bool) if ins["mechanical"] is not None else np.ones_like(x_i, bool)
     band = mech_i & (x_i >= cfg.interface_x - 1e-12) & (x_i <= cfg.interface_x + cfg.interface_band)

@@ -15,12 +15,11 @@ from . import _threads
 from ._threads import set_threads
 from .cost import check_size, check_steps, estimate_particles
 from .coupled import CoupledRunner, energies, initial_state, mechanical_limit, run_coupled
-from .kernels.solid import von_mises
-from .output import stress_pairs
 from .particles import build_particles
 from .scene import Scene
-from .simulate import (SceneRun, _seconds_since_process_start, make_plots, material_inputs,
-                       probe_history, reference_errors)
+from .output import open_trajectory, read_first_frame, read_probe_history, read_series, stress_pairs
+from .run_record import (SceneRun, make_plots, material_inputs, reference_errors,
+                         seconds_since_process_start)
 from .thermal import build_thermal_operator, output_schedule
 
 def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
@@ -31,7 +30,7 @@ def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
     dim = ps.dim
     sig = runner.sigma
     stress = np.stack([sig[:, a, b] for a, b in stress_pairs(dim)], axis=1)
-    vm = np.array([von_mises(st.S[i]) for i in range(ps.n)]) if ps.n < 2000 else _vm(st.S)
+    vm = von_mises_field(st.S)
     return {
         "temperature": st.T.copy(),
         "displacement": st.x[:, :dim] - ps.x,
@@ -47,7 +46,9 @@ def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
     }
 
 
-def _vm(S):
+def von_mises_field(S: np.ndarray) -> np.ndarray:
+    """Equivalent stress sqrt(3/2 S:S) [Pa] of every particle's deviatoric stress S (n, 3, 3);
+    the same formula as the kernels' per-particle ``von_mises``."""
     return np.sqrt(1.5 * np.einsum("iab,iab->i", S, S))
 
 
@@ -92,7 +93,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
                          {"energy/kinetic": en["kinetic_J"], "energy/strain": en["strain_J"]})
 
     t_int0 = _time.perf_counter()
-    startup = _seconds_since_process_start()
+    startup = seconds_since_process_start()
     ok = interrupted = False
     try:
         with signals.deferred(), \
@@ -115,7 +116,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     t_int = _time.perf_counter() - t_int0
     run.verify(times)
     h5path = out_dir / "particles.h5"
-    hist = probe_history(h5path)
+    hist = read_probe_history(h5path)
     errors = reference_errors(scene, ps, hist)
     energy_log = read_energies(h5path)
     files = [h5path] + ([run.vtu.pvd] if run.vtu is not None else [])
@@ -160,32 +161,25 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
 
 
 def read_energies(h5path: Path) -> list[dict]:
-    import h5py
-
-    with h5py.File(h5path, "r") as f:
-        if "observables/energy" not in f:
-            return []
-        t = f["observables/energy/kinetic/time"][...]
-        kin = f["observables/energy/kinetic/value"][...]
-        stn = f["observables/energy/strain/value"][...]
+    """Kinetic and strain energy per output time, from particles.h5."""
+    t, kin = read_series(h5path, "observables/energy/kinetic")
+    _, stn = read_series(h5path, "observables/energy/strain")
     return [{"time": float(a), "kinetic_J": float(b), "strain_J": float(c)} for a, b, c in zip(t, kin, stn)]
 
 
 def field_snapshots(scene, h5path: Path, out_dir: Path) -> list[Path]:
     """Displacement magnitude fields at each output time, particles drawn at their initial
-    positions (as the paper's figures), each a square of its own spacing."""
-    import h5py
-
+    positions (as the paper's figures), each a square of its body's lattice spacing."""
     files = []
-    with h5py.File(h5path, "r") as f:
+    with open_trajectory(h5path) as f:
         part = f["particles/all"]
         if "displacement" not in part or part["initial_position"].shape[-1] < 2:
             return files
-        x0 = part["initial_position"][()]
+        x0 = read_first_frame(part, "initial_position")
         dim = x0.shape[1]
         from .plots import lattice_spacing
 
-        spacing = lattice_spacing(part["thermal_volume"][()], part["body_id"][()], dim) \
+        spacing = lattice_spacing(read_first_frame(part, "thermal_volume"), read_first_frame(part, "body_id"), dim) \
             if "thermal_volume" in part else None
         times = part["displacement/time"][...]
         for k, t in enumerate(times):

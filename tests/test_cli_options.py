@@ -46,8 +46,11 @@ def test_threads_option_reaches_the_run(tmp_path):
     assert json.loads((tmp_path / "o" / "summary.json").read_text())["results"]["threads"] == 1
 
 
-def test_study_help_keeps_bracketed_text():
-    r = run_mdsph("study", "--help")
-    assert r.returncode == 0
+def test_help_text_is_printed_as_written():
+    """No rich markup: bracketed text in help ("[--threads N]", "[[a b]]") is kept."""
+    from cli.app import app
+
+    assert app.rich_markup_mode is None
+    r = run_mdsph("--help")
     flat = " ".join(r.stdout.split())
-    assert "[[keys moving together]]" in flat and "metrics [path | {name, path}]" in flat
+    assert "mdsph [--threads N] [--print-config] STAGE CONFIG.yaml [--out DIR] [--set dotted.key=value ...]" in flat
