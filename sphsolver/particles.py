@@ -14,6 +14,13 @@ from mdsph.errors import ArtefactError, ConfigError
 from .cells import cell_extents, cell_volumes
 from .scene import Region, Scene
 
+
+def series_value(value, t: float) -> float:
+    """A scene TimeSeries (number or (t, value) table) at time t."""
+    from .boundary_conditions import series_value as _sv
+
+    return _sv(value, t)
+
 THERMAL_KEYS = ("density", "specific_heat", "conductivity")
 
 
@@ -80,6 +87,7 @@ class ParticleSet:
     h_p: np.ndarray | None = None           # (N,) support radius h_over_dx x dx_p [m]
     cell_ext: np.ndarray | None = None      # (N, dim, 2) cell half-extents per axis (sphsolver.cells) [m]
     cell_vol: np.ndarray | None = None      # (N,) cell volume tiling the bodies (heat balance) [m^dim]
+    meshes: dict = field(default_factory=dict)  # body index -> geometry_mesh.BodyMesh (mesh bodies)
 
     def __post_init__(self):
         if self.dx_p is None:
@@ -129,10 +137,15 @@ def resolve_material(name: str, mat, scene_path: Path | None) -> ResolvedMateria
     return ResolvedMaterial(name, props, source, sha)
 
 
-def _select_region(region: Region, x, body_id, body_names, dx, dim):
-    """``dx``: scalar or per-particle spacing (a side region's layers are layers of that body)."""
+def _select_region(region: Region, x, body_id, body_names, dx, dim, meshes=None):
+    """``dx``: scalar or per-particle spacing (a side region's layers are layers of that body);
+    ``meshes``: body index -> :class:`~sphsolver.geometry_mesh.BodyMesh` (surface/group regions)."""
     dx = np.asarray(dx, dtype=float)
     tol = 1e-6 * float(dx.min())
+    if region.surface is not None or region.group is not None:
+        from .geometry_mesh import select_mesh_region
+
+        return select_mesh_region(region, x, body_id, body_names, meshes or {}, dx)[0]
     if region.box is not None:
         lo = np.asarray(region.box.lower) - tol
         hi = np.asarray(region.box.upper) + tol
@@ -168,6 +181,7 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
                 raise ConfigError(f"{where}: key 'materials.{m.name}.{key}': got {v!r}; must be a positive number")
 
     xs, bid, mid, tinit, tref, dxs = [], [], [], [], [], []
+    meshes: dict = {}
     for b_i, body in enumerate(scene.bodies):
         dx_b = dx
         if body.dx is not None:
@@ -177,6 +191,19 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
                                   f"solves mechanics; a body's own spacing is allowed only for thermal-only bodies "
                                   f"(physics: [thermal]); mechanical bodies use resolution.dx = {dx:g}")
             dx_b = float(body.dx)
+        if body.mesh is not None:
+            from .geometry_mesh import fill_mesh_body, load_body_mesh
+
+            meshes[b_i] = load_body_mesh(body.mesh, dim, scene_path, f"bodies.{b_i}.mesh")
+            pts = fill_mesh_body(meshes[b_i], dx_b, h / dx, where, f"bodies.{b_i}.mesh", body.name)
+            xs.append(pts)
+            n = pts.shape[0]
+            dxs.append(np.full(n, dx_b))
+            bid.append(np.full(n, b_i))
+            mid.append(np.full(n, mat_names.index(body.material)))
+            tinit.append(np.full(n, body.initial_temperature))
+            tref.append(np.full(n, body.reference_temperature or body.initial_temperature))
+            continue
         flat = [ax for ax, lo, hi in zip("xyz", body.box.lower, body.box.upper) if hi - lo < dx_b * (1 - 1e-6)]
         if flat:
             raise ConfigError(f"{where}: key 'bodies.{b_i}.box': body '{body.name}' is thinner than one particle "
@@ -220,16 +247,26 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
     T_init = np.concatenate(tinit)
     body_names = [b.name for b in scene.bodies]
     for i_b, tb in enumerate(scene.temperature_boundaries):
-        sel = _select_region(tb.region, x, body_id, body_names, dx_p, dim)
+        sel = _select_region(tb.region, x, body_id, body_names, dx_p, dim, meshes)
         if not sel.any():
             raise ConfigError(f"{where}: key 'temperature_boundaries.{i_b}.region': boundary '{tb.name}' "
                               f"selects no particle (check the box or side against the bodies)")
         fixed |= sel
-        T_fixed[sel] = tb.temperature
+        T_fixed[sel] = series_value(tb.temperature, 0.0)   # a table: its value at t = 0
+    for b_i, body in enumerate(scene.bodies):              # per-region initial conditions, in order
+        for i_c, ic in enumerate(body.initial_conditions):
+            if ic.temperature is None:
+                continue
+            sel = _select_region(ic.region, x, body_id, body_names, dx_p, dim, meshes) & (body_id == b_i)
+            if not sel.any():
+                raise ConfigError(f"{where}: key 'bodies.{b_i}.initial_conditions.{i_c}.region': selects no "
+                                  f"particle of body '{body.name}'")
+            T_init[sel] = ic.temperature
     T_init = np.where(fixed, T_fixed, T_init)
 
     ps = ParticleSet(dim, dx, h, x, vol, rho, c, k, body_id, material_id, T_init,
-                     np.concatenate(tref), fixed, T_fixed, K, alpha, body_names, materials, dx_p=dx_p, h_p=h_p)
+                     np.concatenate(tref), fixed, T_fixed, K, alpha, body_names, materials, dx_p=dx_p, h_p=h_p,
+                     meshes=meshes)
     if "mechanical" in scene.physics:
         _mechanics(scene, ps, where)
     lo, hi = x.min(axis=0), x.max(axis=0)
@@ -326,12 +363,17 @@ def _mechanics(scene: Scene, ps: ParticleSet, where: str) -> None:
     for b_i, body in enumerate(scene.bodies):
         if body.initial_velocity is not None:
             v0[ps.body_id == b_i] = body.initial_velocity
+    for b_i, body in enumerate(scene.bodies):
+        for i_c, ic in enumerate(body.initial_conditions):
+            if ic.velocity is not None:
+                sel = _select_region(ic.region, ps.x, ps.body_id, ps.body_names, ps.dx_p, dim, ps.meshes)
+                v0[sel & (ps.body_id == b_i)] = ic.velocity
     v0[~mech] = 0.0
     ps.v_init = v0
     mask = np.zeros((n, dim), dtype=bool)
     vals = np.zeros((n, dim))
     for i_b, vb in enumerate(scene.velocity_boundaries):
-        sel = _select_region(vb.region, ps.x, ps.body_id, ps.body_names, ps.dx_p, dim) & mech
+        sel = _select_region(vb.region, ps.x, ps.body_id, ps.body_names, ps.dx_p, dim, ps.meshes) & mech
         if not sel.any():
             raise ConfigError(f"{where}: key 'velocity_boundaries.{i_b}.region': boundary '{vb.name}' "
                               f"selects no mechanical particle")

@@ -68,14 +68,35 @@ class Box(StrictModel):
         return self
 
 
+class MeshGeometry(StrictModel):
+    """A body's shape from a mesh file (read with meshio; see docs/scenes.md and
+    sphsolver/geometry_mesh.py): a closed triangulated surface (STL, or the triangles of a
+    MSH/VTU/OBJ file without volume cells) is filled by a point-in-solid test; a volume mesh
+    (tetrahedra/hexahedra; triangles/quads in 2D) by a point-in-cell test."""
+
+    file: Path = Field(description="mesh file (.stl, .msh, .vtu, .obj, ...); relative paths: to the scene file's folder")
+    scale: Union[PositiveFloat, list[PositiveFloat]] = Field(
+        1.0, description="scale factor(s) applied first (e.g. 1e-3 for a CAD export in mm)")
+    rotate_deg: Optional[list[float]] = Field(
+        None, description="rotations [deg] about x, y, z (3D; applied in that order, after scale) or one angle (2D)")
+    translate: Optional[list[float]] = Field(None, description="translation [m] applied last")
+    volume_groups: Optional[list[str]] = Field(
+        None, description="volume mesh: fill only the cells of these physical groups (default: every cell)")
+
+
 class Body(StrictModel):
     name: str = Field(description="body name (unique)")
     material: str = Field(description="key into 'materials'")
-    box: Box = Field(description="filled with a regular lattice: lower + i*dx while <= upper")
+    box: Optional[Box] = Field(None, description="filled with a regular lattice: lower + i*dx while <= upper")
+    mesh: Optional[MeshGeometry] = Field(
+        None, description="instead of 'box': the lattice points inside this mesh (the lattice origin is the mesh's "
+                          "lower bounding corner)")
     exclude_upper: Optional[list[bool]] = Field(
         None, description="per axis: leave out the lattice points on the upper face (x < upper), so two "
                           "bodies can share a face whatever dx is")
     initial_temperature: PositiveFloat = Field(description="T at t = 0 [K]")
+    initial_conditions: list["InitialCondition"] = Field(
+        default_factory=list, description="per-region initial temperature / velocity overriding the body's (in order)")
     reference_temperature: Optional[PositiveFloat] = Field(
         None, description="stress-free temperature T0 of the thermal stress -3K alpha (T - T0) [K]; default initial_temperature")
     physics: Optional[list[Literal["thermal", "mechanical"]]] = Field(
@@ -86,29 +107,141 @@ class Body(StrictModel):
                           "finer lattice where a steep temperature front needs it (support h = h_over_dx x dx; "
                           "pairs across bodies use h_ij = (h_i + h_j)/2)")
 
+    @model_validator(mode="after")
+    def _one_shape(self):
+        if (self.box is None) == (self.mesh is None):
+            raise ValueError(f"body '{self.name}': give exactly one of 'box' or 'mesh'")
+        return self
+
 
 class Region(StrictModel):
-    """Particles selected by a box (inclusive, with a 1e-6 dx tolerance) or by the side of a body."""
+    """Particles selected by a box (inclusive, with a 1e-6 dx tolerance), by the side of a body,
+    or by a named surface / physical group of a body's mesh."""
 
     box: Optional[Box] = Field(None, description="select particles inside this box")
-    body: Optional[str] = Field(None, description="with 'side': the body whose side is selected")
+    body: Optional[str] = Field(None, description="with 'side', 'surface' or 'group': the body selected from")
     side: Optional[Literal["xmin", "xmax", "ymin", "ymax", "zmin", "zmax"]] = Field(
         None, description="the outermost particle layer(s) of 'body' on that side")
     layers: PositiveInt = Field(1, description="with 'side': how many particle layers")
+    surface: Optional[str] = Field(
+        None, description="a named surface (physical group of boundary cells, or 'all' for the whole boundary) of "
+                          "'body''s mesh: the particles within 'distance' of it")
+    distance: Optional[PositiveFloat] = Field(
+        None, description="with 'surface': selection distance [m] (default 0.75 dx: the outermost layer)")
+    group: Optional[str] = Field(None, description="a physical volume group of 'body''s volume mesh: the particles inside its cells")
 
     @model_validator(mode="after")
     def _one(self):
-        if (self.box is None) == (self.side is None):
-            raise ValueError("give either 'box' or 'side' (with 'body')")
-        if self.side is not None and self.body is None:
-            raise ValueError("'side' needs 'body'")
+        given = [k for k in ("box", "side", "surface", "group") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError("give exactly one of 'box', 'side' (with 'body'), 'surface' (with 'body') or "
+                             f"'group' (with 'body'); got {', '.join(given) or 'none'}")
+        if self.box is None and self.body is None:
+            raise ValueError(f"'{given[0]}' needs 'body'")
+        if self.distance is not None and self.surface is None:
+            raise ValueError("'distance' goes with 'surface'")
         return self
+
+
+#: a value that may change in time: a number, or a table [[t0, v0], [t1, v1], ...] (t in s,
+#: increasing) interpolated linearly and held constant before the first and after the last row
+TimeSeries = Union[float, list[list[float]]]
+
+
+def check_time_series(value, what: str) -> None:
+    """Raise ValueError naming ``what`` unless ``value`` is a number or a valid (t, value) table."""
+    if isinstance(value, (int, float)):
+        if not math.isfinite(value):
+            raise ValueError(f"{what}: must be finite")
+        return
+    if len(value) == 0:
+        raise ValueError(f"{what}: a table needs at least one [t, value] row")
+    ts = []
+    for row in value:
+        if len(row) != 2 or not all(math.isfinite(v) for v in row):
+            raise ValueError(f"{what}: every table row is [t, value] (two finite numbers); got {row}")
+        ts.append(row[0])
+    if any(b <= a for a, b in zip(ts, ts[1:])):
+        raise ValueError(f"{what}: table times must increase strictly; got {ts}")
+
+
+def series_min_max(value) -> tuple[float, float]:
+    if isinstance(value, (int, float)):
+        return float(value), float(value)
+    vals = [r[1] for r in value]
+    return float(min(vals)), float(max(vals))
+
+
+SURFACE_HEAT_FIELDS = {"heat_flux": ("heat_flux",), "convection": ("heat_transfer_coefficient", "ambient_temperature"),
+                       "radiation": ("emissivity", "ambient_temperature")}
+
+
+class SurfaceHeatBoundary(StrictModel):
+    """Heat exchanged through the free cell faces of a region's particles (docs/thermal-solver.md):
+    heat_flux q (W/m^2 into the body), convection h (T_inf - T), radiation eps sigma (T_inf^4 - T^4);
+    each value a number or a (t, value) table."""
+
+    name: str
+    kind: Literal["heat_flux", "convection", "radiation"]
+    region: Region
+    faces: Optional[list[Literal["xmin", "xmax", "ymin", "ymax", "zmin", "zmax"]]] = Field(
+        None, description="which free cell faces of the selected particles take part (default: the region's side, "
+                          "the faces looking away from a mesh surface's solid, or every free face)")
+    heat_flux: Optional[TimeSeries] = Field(None, description="kind heat_flux: q [W/m^2], positive into the body")
+    heat_transfer_coefficient: Optional[TimeSeries] = Field(None, description="kind convection: h [W/(m^2 K)] >= 0")
+    emissivity: Optional[TimeSeries] = Field(None, description="kind radiation: eps in [0, 1]")
+    ambient_temperature: Optional[TimeSeries] = Field(None, description="convection/radiation: T_inf [K] > 0")
+
+    @model_validator(mode="after")
+    def _fields(self):
+        need = SURFACE_HEAT_FIELDS[self.kind]
+        for key in ("heat_flux", "heat_transfer_coefficient", "emissivity", "ambient_temperature"):
+            val = getattr(self, key)
+            if key in need and val is None:
+                raise ValueError(f"[key {key}] kind {self.kind} needs '{key}' (it takes {', '.join(need)})")
+            if key not in need and val is not None:
+                raise ValueError(f"[key {key}] kind {self.kind} does not take '{key}' (it takes {', '.join(need)})")
+            if val is not None:
+                check_time_series(val, key)
+                lo, hi = series_min_max(val)
+                if key == "heat_transfer_coefficient" and lo < 0:
+                    raise ValueError("[key heat_transfer_coefficient] h must be >= 0")
+                if key == "emissivity" and (lo < 0 or hi > 1):
+                    raise ValueError("[key emissivity] eps must lie in [0, 1]")
+                if key == "ambient_temperature" and lo <= 0:
+                    raise ValueError("[key ambient_temperature] T_inf must be > 0 K")
+        return self
+
+
+class InitialCondition(StrictModel):
+    """Initial temperature and/or velocity of a region's particles (overrides the body's)."""
+
+    region: Region
+    temperature: Optional[PositiveFloat] = Field(None, description="T at t = 0 [K]")
+    velocity: Optional[list[float]] = Field(None, description="v at t = 0 [m/s] (mechanical particles)")
+
+    @model_validator(mode="after")
+    def _some(self):
+        if self.temperature is None and self.velocity is None:
+            raise ValueError("an initial condition needs 'temperature' and/or 'velocity'")
+        return self
+
+
+Body.model_rebuild()
 
 
 class TemperatureBoundary(StrictModel):
     name: str
     region: Region
-    temperature: PositiveFloat = Field(description="held temperature [K] (from t = 0)")
+    temperature: TimeSeries = Field(
+        description="held temperature [K] (from t = 0): a number, or a table [[t, T], ...] (linear in time)")
+
+    @model_validator(mode="after")
+    def _positive(self):
+        check_time_series(self.temperature, "temperature")
+        if series_min_max(self.temperature)[0] <= 0:
+            raise ValueError("held temperatures must be > 0 K")
+        return self
 
 
 class VelocityBoundary(StrictModel):
@@ -232,6 +365,8 @@ class Scene(StrictModel):
     velocity_boundaries: list[VelocityBoundary] = Field(default_factory=list)
     body_force: Optional[list[float]] = Field(None, description="body force per unit mass g [m/s^2]")
     temperature_boundaries: list[TemperatureBoundary] = Field(default_factory=list)
+    surface_heat: list[SurfaceHeatBoundary] = Field(
+        default_factory=list, description="heat flux, convection and radiation on regions' free faces (thermal)")
     heat_sources: list[HeatSource] = Field(default_factory=list)
     time: TimeControl
     probes: list[Probe] = Field(default_factory=list)
@@ -253,8 +388,29 @@ class Scene(StrictModel):
             if b.material not in self.materials:
                 raise ValueError(f"body '{b.name}': material '{b.material}' is not in materials "
                                  f"(have: {', '.join(self.materials) or 'none'})")
-            if len(b.box.lower) != d:
+            if b.box is not None and len(b.box.lower) != d:
                 raise ValueError(f"body '{b.name}': box needs {d} coordinates for dimension {d}")
+            if b.mesh is not None:
+                m = b.mesh
+                if m.translate is not None and len(m.translate) != d:
+                    raise ValueError(f"body '{b.name}': mesh.translate needs {d} coordinates")
+                if isinstance(m.scale, list) and len(m.scale) != d:
+                    raise ValueError(f"body '{b.name}': mesh.scale needs one value or {d}")
+                if m.rotate_deg is not None and len(m.rotate_deg) != (3 if d == 3 else 1):
+                    raise ValueError(f"body '{b.name}': mesh.rotate_deg needs {3 if d == 3 else 1} angle(s) in {d}D")
+                if d == 1:
+                    raise ValueError(f"body '{b.name}': mesh bodies need dimension 2 or 3")
+            for ic in b.initial_conditions:
+                if ic.velocity is not None and len(ic.velocity) != d:
+                    raise ValueError(f"body '{b.name}': initial_conditions velocity needs {d} components")
+        for what, regions in (("surface_heat", [(x.name, x.region) for x in self.surface_heat]),
+                              ("initial_conditions", [(b.name, ic.region) for b in self.bodies
+                                                      for ic in b.initial_conditions])):
+            for nm, r in regions:
+                if r.box is not None and len(r.box.lower) != d:
+                    raise ValueError(f"{what} '{nm}': box needs {d} coordinates")
+                if r.body is not None and r.body not in names:
+                    raise ValueError(f"{what} '{nm}': body '{r.body}' does not exist (have: {', '.join(names)})")
         for tb in self.temperature_boundaries:
             r = tb.region
             if r.box is not None and len(r.box.lower) != d:
@@ -288,6 +444,11 @@ class Scene(StrictModel):
                 raise ValueError("physics includes mechanical but every body is thermal-only")
             if self.time.integrator == "implicit":
                 raise ValueError("time.integrator implicit is for thermal-only scenes (particles static)")
+            timed = [tb.name for tb in self.temperature_boundaries if not isinstance(tb.temperature, (int, float))]
+            if self.surface_heat or timed:
+                raise ValueError("surface_heat and held-temperature tables are implemented for thermal-only scenes "
+                                 "(physics: [thermal]); the coupled driver holds constant temperatures only "
+                                 f"(got {', '.join([s.name for s in self.surface_heat] + timed)})")
         for b in self.bodies:
             if b.physics is not None and "thermal" not in b.physics and "thermal" in self.physics:
                 raise ValueError(f"body '{b.name}': every body carries temperature; physics must include thermal")

@@ -24,6 +24,7 @@ from .cost import check_size, check_steps, estimate_particles
 from . import _threads
 from ._threads import set_threads
 from .analytical import slab_series
+from .boundary_conditions import build_boundary_conditions, run_implicit_bc
 from .kernels.heat import explicit_heat_steps_ledger
 from .output import H5MDWriter, ResumeMismatch, VTUSeries
 from .particles import ParticleSet, build_particles
@@ -210,11 +211,14 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     ps = build_particles(scene, scene_path)
     t_build0 = _time.perf_counter()
     op = build_thermal_operator(ps, scene.heat_sources, scene.numerics.laplacian)
+    bcs = build_boundary_conditions(scene, ps, str(scene_path or "<scene>"))  # None: no surface heat/tables
     t_build = _time.perf_counter() - t_build0
     times = output_schedule(scene.time.end, scene.time.outputs)
 
     # --- time step
     limit, limit_method = op.stability_limit()
+    if bcs is not None and bcs.max_loss_rate(op.heat_capacity) > 0:
+        limit, limit_method = bcs.stability_limit(limit, op.heat_capacity), limit_method + "+surface_losses"
     paper_limit = float(np.min(1.5 * ps.rho * ps.c * ps.h ** 2 / ps.k))  # paper Eq. (Thermal_time_integration) as printed
     tc = scene.time
     if tc.integrator == "explicit":
@@ -238,6 +242,10 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     # by at most dt max(src) and min(T) down by dt max(-src) -> a runaway (|T| ~ 1e42 from a dt
     # just above the limit) is caught at the first chunk that leaves the widening band
     src_rate = (float(max(op.src.max(), 0.0)), float(max(-op.src.min(), 0.0))) if scene.heat_sources else (0.0, 0.0)
+    if bcs is not None:   # ambient and held-table temperatures bound the range too; fluxes widen it
+        bounds = (min(bounds[0], bcs.temperature_range[0]), max(bounds[1], bcs.temperature_range[1]))
+        up, down = bcs.heating_rates(op.heat_capacity)
+        src_rate = (src_rate[0] + up, src_rate[1] + down)
 
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,
                                         "laplacian": scene.numerics.laplacian, "integrator": tc.integrator},
@@ -245,13 +253,15 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     static = {"material_id": ps.material_id, "body_id": ps.body_id,
               "fixed_temperature": ps.fixed.astype(np.int8),
               "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume}
-    ledger = {"boundary_J": 0.0}
+    ledger = {"boundary_J": 0.0, "surface_J": 0.0}   # boundary_J: held particles + surface heat
     e0 = op.thermal_energy(ps.T_init)
 
     def on_output(k: int, t: float, T: np.ndarray):
         bal = energy_balance(op, T, e0, ledger["boundary_J"], t)
-        run.write_output(k, t, ps.x, derived_fields(ps, T), static,
-                         observables={f"energy/{key}": val for key, val in bal.items() if key != "time_s"})
+        obs = {f"energy/{key}": val for key, val in bal.items() if key != "time_s"}
+        if bcs is not None:
+            obs["energy/surface_heat_energy_J"] = ledger["surface_J"]
+        run.write_output(k, t, ps.x, derived_fields(ps, T), static, observables=obs)
 
     t_int0 = _time.perf_counter()
     startup = _seconds_since_process_start()
@@ -261,7 +271,14 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
                 progress_bar(f"simulate {scene.name}", total=float(scene.time.end), quiet=quiet) as bar:
             if tc.integrator == "explicit":
                 stats = _explicit_with_checkpoints(op, ps, times, dt_max, run, on_output, (bounds, src_rate),
-                                                   scene.numerics.chunk_steps, bar, ledger)
+                                                   scene.numerics.chunk_steps, bar, ledger, bcs=bcs)
+                T = stats.pop("T")
+            elif bcs is not None:
+                stats = run_implicit_bc(op, bcs, ps.T_init.copy(), times, scheme=tc.implicit_scheme, dt=dt_max,
+                                        steps_per_output=tc.implicit_steps_per_output, on_output=on_output,
+                                        check=lambda T_, s_, t_: check_state(T_, s_, t_, ps.x, _band((bounds, src_rate), t_)),
+                                        on_progress=lambda t: (bar.update(completed=t), signals.check()),
+                                        ledger=ledger)
                 T = stats.pop("T")
             else:
                 stats = run_implicit(op, ps.T_init.copy(), times, scheme=tc.implicit_scheme, dt=dt_max,
@@ -357,7 +374,7 @@ ENERGY_TOLERANCE = 1e-9
 
 
 def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, bounds, chunk, bar,
-                               ledger: dict) -> dict:
+                               ledger: dict, bcs=None) -> dict:
     """Forward Euler through ``times`` with checkpoints at chunk boundaries; resumable.
 
     The step count of each output interval is fixed from the interval's span, so a resumed
@@ -371,6 +388,7 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
         T[:] = arr["T"]
         k0, done0, step = meta["interval"], meta["done"], meta["step"]
         ledger["boundary_J"] = float(meta.get("boundary_J", 0.0))
+        ledger["surface_J"] = float(meta.get("surface_J", 0.0))
     steps_here = 0
     for k in range(k0, len(times)):
         t_out = times[k]
@@ -382,8 +400,13 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
             done = done0 if k == k0 else 0
             while done < nsteps:
                 m = min(chunk, nsteps - done)
-                ledger["boundary_J"] += explicit_heat_steps_ledger(T, work, op.nbr, op.cnt, op.a, op.src, dt, m,
-                                                                   op.heat_capacity, op.held_rows)
+                if bcs is None:
+                    ledger["boundary_J"] += explicit_heat_steps_ledger(T, work, op.nbr, op.cnt, op.a, op.src, dt, m,
+                                                                       op.heat_capacity, op.held_rows)
+                else:   # surface heat and held-temperature tables (sphsolver.boundary_conditions)
+                    e_held, e_surf = bcs.explicit_steps(T, work, op, dt, m, t_prev + done * dt)
+                    ledger["boundary_J"] += e_held + e_surf
+                    ledger["surface_J"] += e_surf
                 done += m
                 step += m
                 steps_here += m
@@ -392,12 +415,12 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
                 signals.check()              # a SIGINT/SIGTERM is raised here, between chunks
                 if done < nsteps:
                     run.checkpoint({"t": t_prev + done * dt, "interval": k, "done": done, "step": step,
-                                    "boundary_J": ledger["boundary_J"]}, {"T": T})
+                                    "boundary_J": ledger["boundary_J"], "surface_J": ledger["surface_J"]}, {"T": T})
         if k < len(run.frame_times):
             continue
         on_output(k, t_out, T)
         run.checkpoint({"t": t_out, "interval": k + 1, "done": 0, "step": step,
-                        "boundary_J": ledger["boundary_J"]}, {"T": T}, force=True)
+                        "boundary_J": ledger["boundary_J"], "surface_J": ledger["surface_J"]}, {"T": T}, force=True)
     return {"steps": step, "steps_this_process": steps_here, "T": T}
 
 
