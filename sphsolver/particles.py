@@ -195,7 +195,8 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
             from .geometry_mesh import fill_mesh_body, load_body_mesh
 
             meshes[b_i] = load_body_mesh(body.mesh, dim, scene_path, f"bodies.{b_i}.mesh")
-            pts = fill_mesh_body(meshes[b_i], dx_b, h / dx, where, f"bodies.{b_i}.mesh", body.name)
+            pts = fill_mesh_body(meshes[b_i], dx_b, h / dx, where, f"bodies.{b_i}.mesh", body.name,
+                                 body.exclude_upper)
             xs.append(pts)
             n = pts.shape[0]
             dxs.append(np.full(n, dx_b))
