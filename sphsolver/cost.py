@@ -20,13 +20,23 @@ def _axis_count(lo: float, hi: float, dx: float) -> int:
     return int(math.floor((hi - lo) / dx + 1e-6)) + 1
 
 
-def estimate_particles(scene) -> int:
-    """Lattice points of every body (what build_particles will create), by arithmetic only."""
+def estimate_particles(scene, scene_path=None) -> int:
+    """Lattice points of every body (what build_particles will create), by arithmetic only (a
+    mesh body: the lattice points of its bounding box, read from the mesh file)."""
     total = 0
     for b in scene.bodies:
         dx = b.dx or scene.resolution.dx
         n = 1
-        for lo, hi in zip(b.box.lower, b.box.upper):
+        if b.box is not None:
+            box_lo, box_hi = b.box.lower, b.box.upper
+        else:
+            from .geometry_mesh import mesh_bounds
+
+            bounds = mesh_bounds(b.mesh, scene.dimension, scene_path)
+            if bounds is None:      # unreadable: build_particles says why
+                continue
+            box_lo, box_hi = bounds[0].tolist(), bounds[1].tolist()
+        for lo, hi in zip(box_lo, box_hi):
             n *= _axis_count(lo, hi, dx)
             if n > 10 ** 18:
                 break
@@ -55,7 +65,7 @@ def _fmt_bytes(b: float) -> str:
 def check_size(scene, scene_path=None, out_dir=None) -> dict:
     """Particles, memory and output size from the config; refused above ``scene.limits``."""
     lim = scene.limits
-    n = estimate_particles(scene)
+    n = estimate_particles(scene, scene_path)
     w = _where(scene_path, None)
     if n > lim.max_particles:
         raise LimitError(f"{w}key 'resolution.dx' / 'bodies': the scene would have about {n:.3g} particles, "

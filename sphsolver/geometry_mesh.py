@@ -35,6 +35,8 @@ FACET_CELLS = {3: ("triangle", "quad"), 2: ("line",)}
 WINDING_INSIDE = 0.1
 #: a filled body whose volume misses the mesh's by more than this fraction is refused (dx too coarse)
 VOLUME_MISMATCH_LIMIT = 0.25
+#: staircase tips (particles one lattice point thin) dropped from a fill: at most this fraction
+THIN_DROP_LIMIT = 0.05
 
 
 @dataclass
@@ -527,12 +529,51 @@ def lattice_inside(mesh: BodyMesh, dx: float, simplices=None) -> np.ndarray:
     return q[np.abs(w) >= WINDING_INSIDE]
 
 
+def _drop_thin(pts, dx, where, key, body_name, mesh):
+    """Drop particles that own a cell of zero width (see fill_mesh_body); (pts, cell extents)."""
+    from .cells import cell_extents
+
+    # a lattice point whose neighbours on both sides of an axis are outside owns a cell of zero
+    # width (no heat capacity): the staircase tips of curved faces at their extremes, or a wall
+    # thinner than the lattice. Tips are dropped (repeatedly: dropping can expose new ones); if
+    # that removes more than THIN_DROP_LIMIT of the body, a feature is unresolved.
+    n0 = pts.shape[0]
+    dropped, first = 0, None
+    while True:
+        ext = cell_extents(pts, np.full(pts.shape[0], dx))
+        thin = np.all(ext == 0.0, axis=2)
+        bad = thin.any(axis=1)
+        if not bad.any():
+            break
+        if first is None:
+            i, d = np.argwhere(thin)[0]
+            first = (pts[i].round(9).tolist(), "xyz"[d])
+        dropped += int(bad.sum())
+        pts = pts[~bad]
+        if dropped > THIN_DROP_LIMIT * n0 or pts.shape[0] == 0:
+            raise ConfigError(f"{where}: key '{key}': body '{body_name}': at dx = {dx:g} m a feature of mesh "
+                              f"{mesh.path.name} is one particle thin along {first[1]} ({dropped} of {n0} particles "
+                              f"own no volume, first at {first[0]} m): a wall, rib or tip needs at least two particles "
+                              f"across; use dx <= half the thinnest feature")
+    return pts, ext
+
+
 def fill_mesh_body(mesh: BodyMesh, dx: float, h_over_dx: float, where: str, key: str, body_name: str,
                    exclude_upper=None) -> np.ndarray:
     """The body's particles; refuses a dx that leaves the mesh's features unresolved."""
     from .cells import cell_extents, cell_volumes
 
     pts = lattice_inside(mesh, dx)
+    if pts.shape[0] == 0:
+        raise ConfigError(f"{where}: key '{key}': body '{body_name}' holds no lattice point at dx = {dx:g} m (mesh "
+                          f"{mesh.path.name}, extent {np.ptp(mesh.points, axis=0).round(9).tolist()} m); check "
+                          f"mesh.scale (e.g. 1e-3 for a mesh in mm) or use a smaller dx")
+    pts, ext = _drop_thin(pts, dx, where, key, body_name, mesh)
+    vol = float(cell_volumes(ext).sum())
+    if abs(vol - mesh.measure) > VOLUME_MISMATCH_LIMIT * mesh.measure:
+        raise ConfigError(f"{where}: key '{key}': body '{body_name}': at dx = {dx:g} m the particles fill "
+                          f"{vol:.6g} of the mesh's {mesh.measure:.6g} {'m^3' if mesh.dim == 3 else 'm^2'} "
+                          f"({100 * (vol / mesh.measure - 1):+.1f}%): dx is too coarse for the mesh's features")
     if exclude_upper is not None:
         hi = mesh.points.max(axis=0)
         for d, ex in enumerate(exclude_upper):
@@ -542,19 +583,8 @@ def fill_mesh_body(mesh: BodyMesh, dx: float, h_over_dx: float, where: str, key:
         raise ConfigError(f"{where}: key '{key}': body '{body_name}' holds no lattice point at dx = {dx:g} m (mesh "
                           f"{mesh.path.name}, extent {np.ptp(mesh.points, axis=0).round(9).tolist()} m); check "
                           f"mesh.scale (e.g. 1e-3 for a mesh in mm) or use a smaller dx")
-    ext = cell_extents(pts, np.full(pts.shape[0], dx))
-    thin = np.all(ext == 0.0, axis=2)
-    if thin.any():
-        i, d = np.argwhere(thin)[0]
-        raise ConfigError(f"{where}: key '{key}': body '{body_name}': at dx = {dx:g} m a feature of mesh "
-                          f"{mesh.path.name} is one particle thin along {'xyz'[d]} ({int(np.count_nonzero(thin.any(axis=1)))} "
-                          f"particles, first at {pts[i].round(9).tolist()} m): a wall, rib or tip needs at least two "
-                          f"particles across; use dx <= half the thinnest feature")
-    vol = float(cell_volumes(ext).sum())
-    if abs(vol - mesh.measure) > VOLUME_MISMATCH_LIMIT * mesh.measure:
-        raise ConfigError(f"{where}: key '{key}': body '{body_name}': at dx = {dx:g} m the particles fill "
-                          f"{vol:.6g} of the mesh's {mesh.measure:.6g} {'m^3' if mesh.dim == 3 else 'm^2'} "
-                          f"({100 * (vol / mesh.measure - 1):+.1f}%): dx is too coarse for the mesh's features")
+    if exclude_upper is not None and any(exclude_upper):
+        pts, _ = _drop_thin(pts, dx, where, key, body_name, mesh)
     return pts
 
 

@@ -186,3 +186,32 @@ def test_unresolved_feature_is_refused(tmp_path):
     with pytest.raises(ConfigError, match="one particle thin along z"):
         fill_mesh_body(mesh, 0.003, 1.8, "s.yaml", "bodies.0.mesh", "wall")
     fill_mesh_body(mesh, 0.001, 1.8, "s.yaml", "bodies.0.mesh", "wall")     # resolved at 1 mm
+
+
+def test_bracket_example_vtu_has_body_and_material_ids(tmp_path):
+    """configs/sph/bracket_insulated.yaml at a coarse dx for 2 s: the VTU series opens with meshio,
+    every particle carries body_id and material_id (two bodies, two materials), the surface heat
+    closes the ledger, and the committed meshes are what the script writes."""
+    from mdsph.config import load_config
+    from sphsolver.simulate import run_scene
+
+    cfg = ROOT / "configs" / "sph" / "bracket_insulated.yaml"
+    scene, _ = load_config(cfg, Scene, ["resolution.dx=0.002", "time.end=2.0", "time.outputs=[1.0]",
+                                        "checkpoint_interval_s=null"])
+    res = run_scene(scene, tmp_path, scene_path=str(cfg), quiet=True)["results"]
+    assert res["energy_balance"]["max_relative_residual"] < 1e-12
+    vtus = sorted((tmp_path / "vtu").glob("*.vtu"))
+    assert len(vtus) == 3
+    m = meshio.read(vtus[-1])
+    assert m.points.shape == (res["particles"], 3)
+    body, mat = m.point_data["body_id"], m.point_data["material_id"]
+    assert sorted(np.unique(body).tolist()) == [0, 1] and sorted(np.unique(mat).tolist()) == [0, 1]
+    # the layer (body 1) is the polyimide on top: z >= 6 mm; the heated layer is warmer
+    z, T = m.points[:, 2], m.point_data["temperature"]
+    assert np.all(z[body == 1] >= 0.006 - 1e-9) and np.all(z[body == 0] < 0.006)
+    assert T[body == 1].max() > 295.0 > 293.0 > T[body == 0].max()   # gas heats the layer, the bare plate radiates
+    # committed meshes = the script's output
+    mod = _bracket_module()
+    ref = mod.part_mesh(0.0, 6.0, 3)
+    got = meshio.read(ROOT / "configs" / "sph" / "meshes" / "bracket_plate.msh")
+    assert np.allclose(got.points, ref.points) and len(got.cells_dict["tetra"]) == len(ref.cells_dict["tetra"])
