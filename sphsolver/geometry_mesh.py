@@ -241,10 +241,17 @@ def load_body_mesh(cfg, dim: int, scene_path, key: str) -> BodyMesh:
             for loc in _TET_SPLIT[ctype]:
                 fac_S.append(conn[:, loc])
                 fac_G.append(tg)
-    mesh_dim_vol = dim
+    vgroups = {nm: t for (t, d), nm in names.items() if d == dim}
     if vol_S:
         S = np.concatenate(vol_S)
         G = np.concatenate(vol_G)
+        if cfg.volume_groups:
+            missing = [g for g in cfg.volume_groups if g not in vgroups]
+            if missing:
+                raise ConfigError(f"{where}: key '{key}.volume_groups': {', '.join(missing)} not physical volume "
+                                  f"groups of {path.name} (have: {', '.join(sorted(vgroups)) or 'none'})")
+            keep = np.isin(G, [vgroups[g] for g in cfg.volume_groups])
+            S, G = S[keep], G[keep]
         meas = _simplex_measure(pts, S, dim)
         neg = meas < 0
         S[neg, 0], S[neg, 1] = S[neg, 1].copy(), S[neg, 0].copy()
@@ -252,7 +259,6 @@ def load_body_mesh(cfg, dim: int, scene_path, key: str) -> BodyMesh:
         F = _orient_outward(pts, F, opp, dim)
         kind = "volume"
         measure = float(np.abs(meas).sum())
-        vgroups = {nm: t for (t, d), nm in names.items() if d == mesh_dim_vol}
     else:
         if not fac_S:
             raise ConfigError(f"{where}: key '{key}.file': {path}: no {'/'.join(VOLUME_CELLS[dim])} volume cells and "
@@ -269,7 +275,8 @@ def load_body_mesh(cfg, dim: int, scene_path, key: str) -> BodyMesh:
             F = F[:, ::-1].copy()
             measure = -measure
         kind = "surface"
-        vgroups = {}
+        if cfg.volume_groups:
+            raise ConfigError(f"{where}: key '{key}.volume_groups': {path.name} is a surface mesh (no volume cells)")
     bnd = float(np.linalg.norm(_facet_normals(pts, F, dim), axis=1).sum())
     named = {"all": F}
     if fac_S:
@@ -283,7 +290,7 @@ def load_body_mesh(cfg, dim: int, scene_path, key: str) -> BodyMesh:
             sel = FS[FG == t]
             oriented = [bkey.get(tuple(sorted(f))) for f in sel.tolist()]
             good = [f for f in oriented if f is not None]
-            if len(good) < len(oriented):
+            if len(good) < len(oriented) and not cfg.volume_groups:
                 raise ConfigError(f"{where}: key '{key}.file': {path}: physical surface '{nm}' has "
                                   f"{len(oriented) - len(good)} facets that are not on the body's boundary")
             named[nm] = np.asarray(good, dtype=np.int64).reshape(-1, dim)

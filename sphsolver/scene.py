@@ -89,8 +89,8 @@ class Body(StrictModel):
     material: str = Field(description="key into 'materials'")
     box: Optional[Box] = Field(None, description="filled with a regular lattice: lower + i*dx while <= upper")
     mesh: Optional[MeshGeometry] = Field(
-        None, description="instead of 'box': the lattice points inside this mesh (the lattice origin is the mesh's "
-                          "lower bounding corner)")
+        None, description="instead of 'box': the lattice points x = i dx (origin at 0, so faces on multiples of dx "
+                          "meet other bodies as boxes do) inside this mesh (docs/scenes.md)")
     exclude_upper: Optional[list[bool]] = Field(
         None, description="per axis: leave out the lattice points on the upper face (x < upper), so two "
                           "bodies can share a face whatever dx is")
@@ -127,7 +127,7 @@ class Region(StrictModel):
         None, description="a named surface (physical group of boundary cells, or 'all' for the whole boundary) of "
                           "'body''s mesh: the particles within 'distance' of it")
     distance: Optional[PositiveFloat] = Field(
-        None, description="with 'surface': selection distance [m] (default 0.75 dx: the outermost layer)")
+        None, description="with 'surface': selection distance [m] (default 0.99 dx: the particles next to the surface)")
     group: Optional[str] = Field(None, description="a physical volume group of 'body''s volume mesh: the particles inside its cells")
 
     @model_validator(mode="after")

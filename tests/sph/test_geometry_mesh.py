@@ -138,6 +138,11 @@ def test_region_by_physical_volume_group(tmp_path):
            "time": {"end": 1.0}}
     ps = build_particles(Scene.model_validate(doc), None)
     xs = ps.x[:, 0]
+    # a body of the left group only
+    mesh, pts, vol = _fill(path, 3, 0.002, scale=1e-3, volume_groups=["left"])
+    assert pts[:, 0].max() <= 0.032 + 1e-9 and abs(vol - mesh.measure) <= mesh.boundary_measure * 0.002
+    with pytest.raises(ConfigError, match="not physical volume groups"):
+        _fill(path, 3, 0.002, scale=1e-3, volume_groups=["middle"])
     # tetrahedra of the left group reach at most one footprint triangle (2 mm) past x = 30 mm
     assert np.all(xs[ps.fixed] <= 0.032 + 1e-9) and np.all(ps.T_init[ps.fixed] == 250.0)
     assert np.all(xs[~ps.fixed] >= 0.028 - 1e-9)
