@@ -177,10 +177,11 @@ def test_radiating_cube_follows_lumped_ode_to_equilibrium():
         Ts, resid = _run_explicit(ps, op, bcs, t)
         Tm = float(np.sum(op.heat_capacity * Ts) / op.heat_capacity.sum())
         ode = solve_ivp(rhs, (0, t), [T0], rtol=1e-12, atol=1e-9).y[0, -1]
-        # lumped error: the faces sit below the mean by the internal spread (about 0.05 K here)
-        assert abs(Tm - ode) < 0.05 + 1e-4 * abs(T0 - ode), (t, Tm, ode, Ts.max() - Ts.min())
+        # lumped error: the faces differ from the mean by the internal spread (0.6 K here, with
+        # the one-sided flux); measured 0.027 K at 100 s, 0.006 K at 400 s, 1e-4 K at 3000 s
+        assert abs(Tm - ode) < 0.05, (t, Tm, ode, Ts.max() - Ts.min())
         assert abs(resid) < 1e-12
-    assert abs(Tm - T_eq) < 0.05, (Tm, T_eq)
+    assert abs(Tm - T_eq) < 0.01, (Tm, T_eq)      # 20 time constants: settled (measured 1e-4 K)
     assert T_eq > Tinf + 100
 
 
