@@ -175,7 +175,7 @@ class ThermalBoundaryConditions:
         return float(e_held), float(e_surf)
 
 
-def _faces_for(sbc, ps, sel: np.ndarray, faces, where: str, key: str, surface_normals=None):
+def _faces_for(sbc, ps, sel: np.ndarray, faces, where: str, key: str, surface_normals=None, surface_area=None):
     """Faces of the selected free particles that a boundary acts on, and their areas."""
     fp, fd, fs, fa = faces
     keep = sel[fp] & ~ps.fixed[fp]
@@ -192,14 +192,18 @@ def _faces_for(sbc, ps, sel: np.ndarray, faces, where: str, key: str, surface_no
         keep &= (fd == d) & (fs == s)
     area = fa.copy()
     if surface_normals is not None and sbc.faces is None:
-        # mesh surface: the staircase faces looking out through the surface, each weighted by
-        # |n_d| / sum_a |n_a| so that their total is the surface's true area (not its staircase)
+        # mesh surface: the cell faces looking out through it (n . e_face > 0), weighted by that
+        # projection and scaled so that they total the surface's true area. (On a staircase the
+        # free cell faces undercount an inclined surface: at 45 deg they total 1/sqrt(2) of its
+        # projections, since the cells of sphsolver.cells tile box unions, not staircases.)
         nrm = surface_normals[fp]
         e = np.where(fs == 1, 1.0, -1.0)
         proj = nrm[np.arange(fp.shape[0]), fd] * e
         keep &= proj > 1e-6
-        l1 = np.abs(nrm).sum(axis=1)
-        area = np.where(l1 > 0, fa / np.where(l1 > 0, l1, 1.0), fa)
+        area = fa * np.where(proj > 0, proj, 0.0)
+        tot = float(area[keep].sum())
+        if surface_area is not None and tot > 0:
+            area = area * (surface_area / tot)
     return fp[keep], area[keep]
 
 
@@ -207,7 +211,7 @@ def build_boundary_conditions(scene, ps, where: str = "<scene>", select=None) ->
     """Pack the scene's surface heat and time-dependent held temperatures; None when the scene has
     neither (the drivers then keep their plain kernels).
 
-    ``select(region) -> (mask, normals or None)``: region selection (default: box/side only).
+    ``select(region) -> (mask, normals or None, true area or None)``: region selection.
     """
     timed_holds = [i for i, tb in enumerate(scene.temperature_boundaries)
                    if not isinstance(tb.temperature, (int, float))]
@@ -221,16 +225,16 @@ def build_boundary_conditions(scene, ps, where: str = "<scene>", select=None) ->
                 from .geometry_mesh import select_mesh_region
 
                 return select_mesh_region(region, ps.x, ps.body_id, ps.body_names, ps.meshes, ps.dx_p)
-            return _select_region(region, ps.x, ps.body_id, ps.body_names, ps.dx_p, ps.dim), None
+            return _select_region(region, ps.x, ps.body_id, ps.body_names, ps.dx_p, ps.dim), None, None
     faces = free_faces(ps.cell_ext)
     FP, FA, FB, tables, names, kinds = [], [], [], [], [], []
     lo, hi = [], []
     for b_i, sbc in enumerate(scene.surface_heat):
         key = f"surface_heat.{b_i}"
-        sel, normals = select(sbc.region)
+        sel, normals, true_area = select(sbc.region)
         if not sel.any():
             raise ConfigError(f"{where}: key '{key}.region': boundary '{sbc.name}' selects no particle")
-        fp, fa = _faces_for(sbc, ps, sel, faces, where, key, normals)
+        fp, fa = _faces_for(sbc, ps, sel, faces, where, key, normals, true_area)
         if fp.size == 0:
             raise ConfigError(f"{where}: key '{key}': boundary '{sbc.name}' selects particles but none of them has "
                               f"a free (exposed) cell face{' on the chosen faces' if sbc.faces else ''}: surface "
@@ -257,7 +261,7 @@ def build_boundary_conditions(scene, ps, where: str = "<scene>", select=None) ->
     # build_particles)
     group = np.full(ps.n, -1, dtype=np.int64)
     for i_b, tb in enumerate(scene.temperature_boundaries):
-        sel, _ = select(tb.region)
+        sel = select(tb.region)[0]
         group[sel] = i_b
         tt, vv = series_table(tb.temperature)
         lo.append(float(vv.min()))

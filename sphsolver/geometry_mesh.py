@@ -596,8 +596,9 @@ def fill_mesh_body(mesh: BodyMesh, dx: float, h_over_dx: float, where: str, key:
 
 
 def select_mesh_region(region, x, body_id, body_names, meshes: dict, dx):
-    """(mask, normals): particles of ``region.body`` near a named surface (normals: (N, dim) unit
-    outward normal of the nearest facet, zero elsewhere) or inside a volume group (normals None)."""
+    """(mask, normals, area): particles of ``region.body`` near a named surface (normals: (N, dim)
+    unit outward normal of the nearest facet, zero elsewhere; area: the surface's true area
+    [m^(dim-1)]) or inside a volume group (normals and area None)."""
     b = body_names.index(region.body)
     mesh = meshes.get(b)
     if mesh is None:
@@ -617,7 +618,7 @@ def select_mesh_region(region, x, body_id, body_names, meshes: dict, dx):
         xi = np.rint(x / dxb).astype(np.int64)
         on_lattice = np.all(np.abs(x / dxb - xi) < 1e-6, axis=1)
         mask = np.array([bool(inb[i] and on_lattice[i] and tuple(xi[i]) in keys) for i in range(n)], dtype=bool)
-        return mask, None
+        return mask, None, None
     if region.surface not in mesh.named_surfaces:
         raise ConfigError(f"region: surface '{region.surface}' is not a named surface of {mesh.path.name} "
                           f"(have: {', '.join(sorted(mesh.named_surfaces))})")
@@ -636,7 +637,8 @@ def select_mesh_region(region, x, body_id, body_names, meshes: dict, dx):
         nrm /= np.linalg.norm(nrm, axis=1)[:, None]
         mask[cand[ok]] = True
         normals[cand[ok]] = nrm
-    return mask, normals
+    area = float(np.linalg.norm(_facet_normals(P, F, dim), axis=1).sum())
+    return mask, normals, area
 
 
 def mesh_bounds(cfg, dim: int, scene_path) -> tuple[np.ndarray, np.ndarray] | None:

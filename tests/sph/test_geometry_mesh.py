@@ -220,3 +220,44 @@ def test_bracket_example_vtu_has_body_and_material_ids(tmp_path):
     ref = mod.part_mesh(0.0, 6.0, 3)
     got = meshio.read(ROOT / "configs" / "sph" / "meshes" / "bracket_plate.msh")
     assert np.allclose(got.points, ref.points) and len(got.cells_dict["tetra"]) == len(ref.cells_dict["tetra"])
+
+
+def test_convection_on_a_curved_mesh_surface_follows_the_lumped_body(tmp_path):
+    """A small aluminium cylinder (STL, r 5 mm, 10 mm tall; Bi = h r/k ~ 1e-3) under convection on
+    its whole surface: the faces the surface selects carry the mesh's true area (not the
+    staircase's), so the mean temperature follows m c dT/dt = h A (T_inf - T) with the particles'
+    heat capacity m c and the mesh area A: T = T_inf + (T0 - T_inf) exp(-h A t/(m c))."""
+    from sphsolver.boundary_conditions import build_boundary_conditions
+    from sphsolver.thermal import build_thermal_operator
+
+    P, T = cylinder_surface(radius=5.0, height=10.0, n=64)
+    path = tmp_path / "cyl.stl"
+    meshio.write(path, meshio.Mesh(P, [("triangle", T)]))
+    h, Tinf, T0 = 500.0, 400.0, 300.0
+    doc = {"name": "c", "dimension": 3, "resolution": {"dx": 0.0005, "h_over_dx": 1.8},
+           "materials": {"al": {"density": 2700.0, "specific_heat": 900.0, "conductivity": 200.0}},
+           "bodies": [{"name": "cyl", "material": "al", "mesh": {"file": str(path), "scale": 1e-3},
+                       "initial_temperature": T0}],
+           "surface_heat": [{"name": "air", "kind": "convection", "region": {"body": "cyl", "surface": "all"},
+                             "heat_transfer_coefficient": h, "ambient_temperature": Tinf}],
+           "numerics": {"laplacian": "paper"}, "time": {"end": 1.0}}
+    sc = Scene.model_validate(doc)
+    ps = build_particles(sc, None)
+    op = build_thermal_operator(ps, [], "paper")
+    bcs = build_boundary_conditions(sc, ps)
+    A = ps.meshes[0].boundary_measure
+    assert math.isclose(bcs.area_by_boundary()["air"], A, rel_tol=1e-9)
+    mc = float(op.heat_capacity.sum())
+    lim = bcs.stability_limit(op.stability_limit()[0], op.heat_capacity)
+    t_end = 0.5 * mc / (h * A)                      # half a time constant
+    n = int(math.ceil(t_end / (0.5 * lim)))
+    Tp = ps.T_init.copy()
+    e0 = op.thermal_energy(Tp)
+    e_held, e_surf = bcs.explicit_steps(Tp, np.empty_like(Tp), op, t_end / n, n, 0.0)
+    Tm = float(np.sum(op.heat_capacity * Tp) / mc)
+    ref = Tinf + (T0 - Tinf) * math.exp(-h * A * t_end / mc)
+    # lumped-body error: the faces run behind the mean by the internal spread (0.6 K here, Bi 1e-2);
+    # measured -0.077 K of a 39 K rise. The staircase's own free-face area (24% short on the
+    # curved wall, see boundary_conditions._faces_for) would miss by several K.
+    assert abs(Tm - ref) < 0.2, (Tm, ref)
+    assert abs(op.thermal_energy(Tp) - e0 - e_held - e_surf) < 1e-12 * abs(e_surf)
