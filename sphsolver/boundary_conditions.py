@@ -231,7 +231,10 @@ def build_boundary_conditions(scene, ps, where: str = "<scene>", select=None) ->
     lo, hi = [], []
     for b_i, sbc in enumerate(scene.surface_heat):
         key = f"surface_heat.{b_i}"
-        sel, normals, true_area = select(sbc.region)
+        try:
+            sel, normals, true_area = select(sbc.region)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: key '{key}.region': {exc}") from None
         if not sel.any():
             raise ConfigError(f"{where}: key '{key}.region': boundary '{sbc.name}' selects no particle")
         fp, fa = _faces_for(sbc, ps, sel, faces, where, key, normals, true_area)

@@ -565,7 +565,7 @@ def _drop_thin(pts, dx, where, key, body_name, mesh):
     return pts, ext
 
 
-def fill_mesh_body(mesh: BodyMesh, dx: float, h_over_dx: float, where: str, key: str, body_name: str,
+def fill_mesh_body(mesh: BodyMesh, dx: float, where: str, key: str, body_name: str,
                    exclude_upper=None) -> np.ndarray:
     """The body's particles; refuses a dx that leaves the mesh's features unresolved."""
     from .cells import cell_extents, cell_volumes

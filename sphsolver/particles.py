@@ -137,15 +137,19 @@ def resolve_material(name: str, mat, scene_path: Path | None) -> ResolvedMateria
     return ResolvedMaterial(name, props, source, sha)
 
 
-def _select_region(region: Region, x, body_id, body_names, dx, dim, meshes=None):
+def _select_region(region: Region, x, body_id, body_names, dx, dim, meshes=None, at: str | None = None):
     """``dx``: scalar or per-particle spacing (a side region's layers are layers of that body);
-    ``meshes``: body index -> :class:`~sphsolver.geometry_mesh.BodyMesh` (surface/group regions)."""
+    ``meshes``: body index -> :class:`~sphsolver.geometry_mesh.BodyMesh` (surface/group regions);
+    ``at``: "file: key 'path'" prefixed to a mesh region's errors."""
     dx = np.asarray(dx, dtype=float)
     tol = 1e-6 * float(dx.min())
     if region.surface is not None or region.group is not None:
         from .geometry_mesh import select_mesh_region
 
-        return select_mesh_region(region, x, body_id, body_names, meshes or {}, dx)[0]
+        try:
+            return select_mesh_region(region, x, body_id, body_names, meshes or {}, dx)[0]
+        except ConfigError as exc:
+            raise ConfigError(f"{at}: {exc}" if at else str(exc)) from None
     if region.box is not None:
         lo = np.asarray(region.box.lower) - tol
         hi = np.asarray(region.box.upper) + tol
@@ -195,7 +199,7 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
             from .geometry_mesh import fill_mesh_body, load_body_mesh
 
             meshes[b_i] = load_body_mesh(body.mesh, dim, scene_path, f"bodies.{b_i}.mesh")
-            pts = fill_mesh_body(meshes[b_i], dx_b, h / dx, where, f"bodies.{b_i}.mesh", body.name,
+            pts = fill_mesh_body(meshes[b_i], dx_b, where, f"bodies.{b_i}.mesh", body.name,
                                  body.exclude_upper)
             xs.append(pts)
             n = pts.shape[0]
@@ -248,7 +252,8 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
     T_init = np.concatenate(tinit)
     body_names = [b.name for b in scene.bodies]
     for i_b, tb in enumerate(scene.temperature_boundaries):
-        sel = _select_region(tb.region, x, body_id, body_names, dx_p, dim, meshes)
+        sel = _select_region(tb.region, x, body_id, body_names, dx_p, dim, meshes,
+                             at=f"{where}: key 'temperature_boundaries.{i_b}.region'")
         if not sel.any():
             raise ConfigError(f"{where}: key 'temperature_boundaries.{i_b}.region': boundary '{tb.name}' "
                               f"selects no particle (check the box or side against the bodies)")
@@ -258,7 +263,8 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
         for i_c, ic in enumerate(body.initial_conditions):
             if ic.temperature is None:
                 continue
-            sel = _select_region(ic.region, x, body_id, body_names, dx_p, dim, meshes) & (body_id == b_i)
+            sel = _select_region(ic.region, x, body_id, body_names, dx_p, dim, meshes,
+                                 at=f"{where}: key 'bodies.{b_i}.initial_conditions.{i_c}.region'") & (body_id == b_i)
             if not sel.any():
                 raise ConfigError(f"{where}: key 'bodies.{b_i}.initial_conditions.{i_c}.region': selects no "
                                   f"particle of body '{body.name}'")
@@ -374,7 +380,8 @@ def _mechanics(scene: Scene, ps: ParticleSet, where: str) -> None:
     mask = np.zeros((n, dim), dtype=bool)
     vals = np.zeros((n, dim))
     for i_b, vb in enumerate(scene.velocity_boundaries):
-        sel = _select_region(vb.region, ps.x, ps.body_id, ps.body_names, ps.dx_p, dim, ps.meshes) & mech
+        sel = _select_region(vb.region, ps.x, ps.body_id, ps.body_names, ps.dx_p, dim, ps.meshes,
+                             at=f"{where}: key 'velocity_boundaries.{i_b}.region'") & mech
         if not sel.any():
             raise ConfigError(f"{where}: key 'velocity_boundaries.{i_b}.region': boundary '{vb.name}' "
                               f"selects no mechanical particle")

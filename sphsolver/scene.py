@@ -404,9 +404,15 @@ class Scene(StrictModel):
                 if ic.velocity is not None and len(ic.velocity) != d:
                     raise ValueError(f"body '{b.name}': initial_conditions velocity needs {d} components")
         for what, regions in (("surface_heat", [(x.name, x.region) for x in self.surface_heat]),
+                              ("temperature boundary", [(x.name, x.region) for x in self.temperature_boundaries]),
+                              ("velocity boundary", [(x.name, x.region) for x in self.velocity_boundaries]),
                               ("initial_conditions", [(b.name, ic.region) for b in self.bodies
                                                       for ic in b.initial_conditions])):
             for nm, r in regions:
+                if (r.surface is not None or r.group is not None) and r.body in names and \
+                        self.bodies[names.index(r.body)].mesh is None:
+                    raise ValueError(f"{what} '{nm}': body '{r.body}' is a box; 'surface' and 'group' select from a "
+                                     f"mesh body (use 'box' or 'side')")
                 if r.box is not None and len(r.box.lower) != d:
                     raise ValueError(f"{what} '{nm}': box needs {d} coordinates")
                 if r.body is not None and r.body not in names:

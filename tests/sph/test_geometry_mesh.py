@@ -57,7 +57,7 @@ def box_surface(lo, hi):
 
 def _fill(path, dim, dx, **cfg):
     mesh = load_body_mesh(MeshGeometry(file=path, **cfg), dim, None, "bodies.0.mesh")
-    pts = fill_mesh_body(mesh, dx, 1.8, "<test>", "bodies.0.mesh", "part")
+    pts = fill_mesh_body(mesh, dx, "<test>", "bodies.0.mesh", "part")
     vol = float(cell_volumes(cell_extents(pts, np.full(len(pts), dx))).sum())
     return mesh, pts, vol
 
@@ -102,15 +102,16 @@ def test_volume_mesh_fill_and_physical_groups(tmp_path):
     body_id = np.zeros(len(x), dtype=np.int32)
     from types import SimpleNamespace as NS
     reg = NS(body="part", surface="hole", distance=None, group=None)
-    sel, nrm = select_mesh_region(reg, x, body_id, ["part"], {0: mesh}, dx)
+    sel, nrm, area = select_mesh_region(reg, x, body_id, ["part"], {0: mesh}, dx)
     c = np.array([0.020, 0.020])
     r = np.hypot(x[sel, 0] - c[0], x[sel, 1] - c[1])
     assert sel.sum() > 50
+    assert math.isclose(area, 2 * math.pi * 0.008 * 0.006, rel_tol=0.01)   # the 1.5 mm-sided polygon's wall
     assert r.min() >= 0.008 - 1e-9 and r.max() <= 0.008 + dx
     radial = (x[sel, :2] - c) / r[:, None]
     assert np.all(np.einsum("ij,ij->i", nrm[sel, :2], radial) < -0.9)   # pointing into the hole
     reg_top = NS(body="part", surface="top", distance=None, group=None)
-    sel_t, nrm_t = select_mesh_region(reg_top, x, body_id, ["part"], {0: mesh}, dx)
+    sel_t, nrm_t, _ = select_mesh_region(reg_top, x, body_id, ["part"], {0: mesh}, dx)
     assert np.allclose(x[sel_t, 2], 0.006) and np.allclose(nrm_t[sel_t], [0, 0, 1])
     # the named surfaces partition the boundary
     total = sum(len(mesh.named_surfaces[g]) for g in ("top", "bottom", "hole", "sides"))
@@ -189,8 +190,8 @@ def test_unresolved_feature_is_refused(tmp_path):
     meshio.write(path, meshio.Mesh(P, [("triangle", T)]))
     mesh = load_body_mesh(MeshGeometry(file=path), 3, None, "bodies.0.mesh")
     with pytest.raises(ConfigError, match="one particle thin along z"):
-        fill_mesh_body(mesh, 0.003, 1.8, "s.yaml", "bodies.0.mesh", "wall")
-    fill_mesh_body(mesh, 0.001, 1.8, "s.yaml", "bodies.0.mesh", "wall")     # resolved at 1 mm
+        fill_mesh_body(mesh, 0.003, "s.yaml", "bodies.0.mesh", "wall")
+    fill_mesh_body(mesh, 0.001, "s.yaml", "bodies.0.mesh", "wall")     # resolved at 1 mm
 
 
 def test_bracket_example_vtu_has_body_and_material_ids(tmp_path):
@@ -261,3 +262,26 @@ def test_convection_on_a_curved_mesh_surface_follows_the_lumped_body(tmp_path):
     # curved wall, see boundary_conditions._faces_for) would miss by several K.
     assert abs(Tm - ref) < 0.2, (Tm, ref)
     assert abs(op.thermal_energy(Tp) - e0 - e_held - e_surf) < 1e-12 * abs(e_surf)
+
+
+def test_mesh_region_errors_name_the_key(tmp_path):
+    P, T = box_surface([0, 0, 0], [0.01, 0.01, 0.01])
+    path = tmp_path / "cube.stl"
+    meshio.write(path, meshio.Mesh(P, [("triangle", T)]))
+    doc = {"name": "e", "dimension": 3, "resolution": {"dx": 0.0025, "h_over_dx": 1.8},
+           "materials": {"al": {"density": 2700.0, "specific_heat": 900.0, "conductivity": 200.0}},
+           "bodies": [{"name": "cube", "material": "al", "mesh": {"file": str(path)}, "initial_temperature": 300.0},
+                      {"name": "box", "material": "al", "box": {"lower": [0.02, 0, 0], "upper": [0.03, 0.01, 0.01]},
+                       "initial_temperature": 300.0}],
+           "temperature_boundaries": [{"name": "t", "region": {"body": "cube", "surface": "top"}, "temperature": 310.0}],
+           "time": {"end": 1.0}}
+    with pytest.raises(ConfigError, match=r"key 'temperature_boundaries.0.region'.*surface 'top' is not a named "
+                                          r"surface of cube.stl \(have: all\)"):
+        build_particles(Scene.model_validate(doc), "s.yaml")
+    doc["temperature_boundaries"][0]["region"] = {"body": "box", "surface": "all"}
+    with pytest.raises(Exception, match="is a box; 'surface' and 'group' select from a mesh body"):
+        Scene.model_validate(doc)
+    doc["temperature_boundaries"][0]["region"] = {"body": "cube", "surface": "all"}
+    ps = build_particles(Scene.model_validate(doc), "s.yaml")
+    inside = np.all((ps.x > 1e-9) & (ps.x < 0.01 - 1e-9), axis=1) & (ps.body_id == 0)
+    assert ps.fixed[(ps.body_id == 0) & ~inside].all() and not ps.fixed[inside].any() and inside.sum() == 27
