@@ -362,3 +362,22 @@ def run_implicit_bc(op, bcs: ThermalBoundaryConditions, T: np.ndarray, times: li
             t = t_out
         on_output(k, t_out, T)
     return {"steps": steps, "factorisations": len(cache), "T": T}
+
+
+class VelocitySchedule:
+    """Time-dependent prescribed velocities: v(t) = f(t) v0 on each boundary's particles and
+    components (``velocity_boundaries[].scale``), applied in config order (a later boundary wins
+    where they overlap, as for constant velocities)."""
+
+    def __init__(self, items):
+        self.items = []
+        for idx, comps, scale in items:
+            tt, vv = series_table(scale)
+            for d, comp in enumerate(comps):
+                if comp is not None:
+                    self.items.append((np.asarray(idx, dtype=np.int64), d, float(comp), tt, vv))
+
+    def apply(self, v_fixed: np.ndarray, t: float) -> None:
+        """Set the prescribed components of ``v_fixed`` [m/s] ((N, >= dim)) to their values at t."""
+        for idx, d, comp, tt, vv in self.items:
+            v_fixed[idx, d] = comp * float(table_value(tt, vv, tt.shape[0], float(t)))

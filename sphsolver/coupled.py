@@ -146,6 +146,7 @@ class CoupledRunner:
         self.v_fixed_mask[:, :ps.dim] = ps.v_fixed_mask
         self.v_fixed = pad3(ps.v_fixed)
         self.any_fixed_v = bool(self.v_fixed_mask.any())
+        self.v_schedule = getattr(ps, "v_schedule", None)   # time-dependent prescribed velocities
         self.sigma = np.zeros((n, 3, 3))
         self.p = np.zeros(n)
         self.sigma_th = np.zeros(n)
@@ -251,6 +252,8 @@ class CoupledRunner:
     def step(self, st: CoupledState, dt: float, heat_dt_max: float, force_heat: bool):
         ps, nm = self.ps, self.numerics
         self.last_dt = dt
+        if self.v_schedule is not None:      # v^{n+1/2} at the step's midpoint time
+            self.v_schedule.apply(self.v_fixed, st.t + 0.5 * dt)
         leapfrog_step(st.x, st.v, st.rho, st.S, st.strain, st.T, st.plastic, st.eps_p, self.mass, self.rho0,
                       self.K, self.alpha, self.T0, self.E, ps.nu, ps.shear, ps.c, ps.yield_stress, ps.model,
                       ps.nl_a, ps.nl_b, ps.mech, self.nbr, ps.h, ps.dim, nm.gradient_correction,

@@ -88,6 +88,7 @@ class ParticleSet:
     cell_ext: np.ndarray | None = None      # (N, dim, 2) cell half-extents per axis (sphsolver.cells) [m]
     cell_vol: np.ndarray | None = None      # (N,) cell volume tiling the bodies (heat balance) [m^dim]
     meshes: dict = field(default_factory=dict)  # body index -> geometry_mesh.BodyMesh (mesh bodies)
+    v_schedule: object = None               # boundary_conditions.VelocitySchedule (time-dependent velocities)
 
     def __post_init__(self):
         if self.dx_p is None:
@@ -379,15 +380,23 @@ def _mechanics(scene: Scene, ps: ParticleSet, where: str) -> None:
     ps.v_init = v0
     mask = np.zeros((n, dim), dtype=bool)
     vals = np.zeros((n, dim))
+    schedule = []
     for i_b, vb in enumerate(scene.velocity_boundaries):
         sel = _select_region(vb.region, ps.x, ps.body_id, ps.body_names, ps.dx_p, dim, ps.meshes,
                              at=f"{where}: key 'velocity_boundaries.{i_b}.region'") & mech
         if not sel.any():
             raise ConfigError(f"{where}: key 'velocity_boundaries.{i_b}.region': boundary '{vb.name}' "
                               f"selects no mechanical particle")
+        f0 = 1.0 if vb.scale is None else series_value(vb.scale, 0.0)
         for d, comp in enumerate(vb.velocity):
             if comp is not None:
                 mask[sel, d] = True
-                vals[sel, d] = comp
+                vals[sel, d] = comp * f0
+        if vb.scale is not None:
+            schedule.append((np.flatnonzero(sel), vb.velocity, vb.scale))
     ps.v_fixed_mask, ps.v_fixed = mask, vals
+    if schedule:
+        from .boundary_conditions import VelocitySchedule
+
+        ps.v_schedule = VelocitySchedule(schedule)
     ps.v_init = np.where(mask, vals, v0)

@@ -249,6 +249,15 @@ class VelocityBoundary(StrictModel):
     region: Region
     velocity: list[Optional[float]] = Field(
         description="prescribed velocity components [m/s]; null leaves a component free (0 = fixed displacement)")
+    scale: Optional[TimeSeries] = Field(
+        None, description="time factor f(t) (a number or a table [[t, f], ...], linear in time): the prescribed "
+                          "velocity is f(t) x velocity, so the displacement is velocity x the integral of f")
+
+    @model_validator(mode="after")
+    def _scale(self):
+        if self.scale is not None:
+            check_time_series(self.scale, "scale")
+        return self
 
 
 class HeatSource(StrictModel):

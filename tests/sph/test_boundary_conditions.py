@@ -281,3 +281,41 @@ def test_surface_heat_config_errors():
     sc = Scene.model_validate(inside)
     with pytest.raises(ConfigError, match="free"):
         build_boundary_conditions(sc, build_particles(sc, None))
+
+
+# ------------------------------------------------------------------ time-dependent prescribed velocity
+def test_time_dependent_prescribed_velocity_integrates_to_its_displacement():
+    """velocity_boundaries[].scale: the right end of a bar moves at f(t) v0 (f ramps 0 -> 1 over t1,
+    then holds): its displacement is v0 (t1/2 + t - t1), exact for the midpoint velocity on
+    linear segments (the step grid hits t1); the held left end does not move."""
+    from sphsolver.coupled import CoupledRunner, initial_state, mechanical_limit
+
+    L, n, v0 = 0.1, 11, 0.02
+    dx = L / (n - 1)
+    doc = _doc(2, [L, 0.3 * L], dx, 300.0,
+               mat={"density": 2700.0, "specific_heat": 900.0, "conductivity": 200.0, "youngs_modulus": 70e9,
+                    "poisson_ratio": 0.3, "thermal_expansion": 0.0},
+               physics=["thermal", "mechanical"],
+               velocity_boundaries=[{"name": "left", "region": {"body": "b", "side": "xmin"}, "velocity": [0.0, 0.0]},
+                                    {"name": "pull", "region": {"body": "b", "side": "xmax"}, "velocity": [v0, None],
+                                     "scale": [[0.0, 0.0], [2e-5, 1.0]]}])
+    sc = Scene.model_validate(doc)
+    ps = build_particles(sc, None)
+    op = build_thermal_operator(ps, [], sc.numerics.laplacian)
+    runner = CoupledRunner(ps, sc.numerics, op.src, sc.numerics.laplacian, sc.time.dt_fraction,
+                           op.stability_limit()[0])
+    st = initial_state(ps)
+    runner.rebuild(st)
+    dt_lim = mechanical_limit(ps, st, sc.numerics.cfl)
+    t1, t_end = 2e-5, 5e-5
+    nsteps = int(math.ceil(t_end / (0.5 * dt_lim) / 5.0)) * 5      # t1 = 2/5 t_end on the step grid
+    dt = t_end / nsteps
+    x0 = st.x.copy()
+    for _ in range(nsteps):
+        runner.step(st, dt, np.inf, False)
+    right = np.isclose(ps.x[:, 0], L)
+    left = np.isclose(ps.x[:, 0], 0.0)
+    want = v0 * (0.5 * t1 + (t_end - t1))
+    assert np.allclose(st.x[right, 0] - x0[right, 0], want, rtol=1e-9, atol=0)
+    assert np.all(st.x[left, :2] == x0[left, :2])
+    assert ps.v_init[right, 0].max() == 0.0                           # f(0) = 0: starts at rest
