@@ -285,3 +285,51 @@ def test_mesh_region_errors_name_the_key(tmp_path):
     ps = build_particles(Scene.model_validate(doc), "s.yaml")
     inside = np.all((ps.x > 1e-9) & (ps.x < 0.01 - 1e-9), axis=1) & (ps.body_id == 0)
     assert ps.fixed[(ps.body_id == 0) & ~inside].all() and not ps.fixed[inside].any() and inside.sum() == 27
+
+
+def test_2d_planar_mesh_named_lines_carry_surface_heat(tmp_path):
+    """A 2D plate with a hole from a planar gmsh mesh whose boundary lines are physical groups
+    'hole' and 'outer': region by named line group, outward normals of segments, exposed length =
+    the polygon's perimeter, ledger closed (per unit depth)."""
+    from sphsolver.boundary_conditions import build_boundary_conditions
+    from sphsolver.thermal import build_thermal_operator
+
+    mod = _bracket_module()
+    P2, T2 = mod.footprint(60.0, 40.0, (20.0, 20.0), 8.0, 2.0)
+    edges = np.concatenate([T2[:, [0, 1]], T2[:, [1, 2]], T2[:, [2, 0]]])
+    key = np.sort(edges, axis=1)
+    uniq, cnt = np.unique(key, axis=0, return_counts=True)
+    bnd = uniq[cnt == 1]
+    mid = P2[bnd].mean(axis=1)
+    on_hole = np.hypot(mid[:, 0] - 20.0, mid[:, 1] - 20.0) < 8.0 + 1e-6
+    pts = np.column_stack([P2, np.zeros(len(P2))])
+    cells = [("line", bnd[on_hole]), ("line", bnd[~on_hole]), ("triangle", T2)]
+    tags = [np.full(on_hole.sum(), 1), np.full((~on_hole).sum(), 2), np.full(len(T2), 3)]
+    path = tmp_path / "plate2d.msh"
+    meshio.write(path, meshio.Mesh(pts, cells, cell_data={"gmsh:physical": tags, "gmsh:geometrical": tags},
+                                   field_data={"hole": np.array([1, 1]), "outer": np.array([2, 1]),
+                                               "plate": np.array([3, 2])}), file_format="gmsh22", binary=False)
+    doc = {"name": "p2", "dimension": 2, "resolution": {"dx": 0.001, "h_over_dx": 1.8},
+           "materials": {"al": {"density": 2700.0, "specific_heat": 900.0, "conductivity": 200.0}},
+           "bodies": [{"name": "plate", "material": "al", "mesh": {"file": str(path), "scale": 1e-3},
+                       "initial_temperature": 300.0}],
+           "surface_heat": [{"name": "gas", "kind": "convection", "region": {"body": "plate", "surface": "hole"},
+                             "heat_transfer_coefficient": 1e3, "ambient_temperature": 600.0}],
+           "time": {"end": 1.0}}
+    sc = Scene.model_validate(doc)
+    ps = build_particles(sc, None)
+    mesh = ps.meshes[0]
+    hole_len = float(np.linalg.norm(np.diff(mesh.points[mesh.named_surfaces["hole"]], axis=1)[:, 0], axis=1).sum())
+    assert math.isclose(hole_len, 2 * math.pi * 0.008, rel_tol=0.01)
+    bcs = build_boundary_conditions(sc, ps)
+    assert math.isclose(bcs.area_by_boundary()["gas"], hole_len, rel_tol=1e-9)
+    heated = np.unique(bcs.face_particle)
+    r = np.hypot(ps.x[heated, 0] - 0.02, ps.x[heated, 1] - 0.02)
+    assert r.min() >= 0.008 - 1e-9 and r.max() <= 0.008 + 0.001 * math.sqrt(2)
+    op = build_thermal_operator(ps, [], "conservative")
+    lim = bcs.stability_limit(op.stability_limit()[0], op.heat_capacity)
+    T = ps.T_init.copy()
+    e0 = op.thermal_energy(T)
+    e_held, e_surf = bcs.explicit_steps(T, np.empty_like(T), op, 0.5 * lim, 200, 0.0)
+    assert e_surf > 0 and abs(op.thermal_energy(T) - e0 - e_surf) < 1e-12 * e_surf
+    assert T[heated].mean() > T.mean() > 300.0
