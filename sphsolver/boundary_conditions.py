@@ -20,23 +20,11 @@ from mdsph.errors import ConfigError
 
 from .kernels.boundary_flux import (KIND_CONVECTION, KIND_HEAT_FLUX, KIND_RADIATION, STEFAN_BOLTZMANN,
                                     apply_held_temperatures, explicit_heat_steps_surface, surface_heat_linearised,
-                                    surface_heat_power, table_value)
+                                    surface_heat_power)
+from .time_tables import series_table, series_value  # noqa: F401  (series_value: re-exported)
 
 KINDS = {"heat_flux": KIND_HEAT_FLUX, "convection": KIND_CONVECTION, "radiation": KIND_RADIATION}
 SIDES = {"xmin": (0, 0), "xmax": (0, 1), "ymin": (1, 0), "ymax": (1, 1), "zmin": (2, 0), "zmax": (2, 1)}
-
-
-def series_table(value) -> tuple[np.ndarray, np.ndarray]:
-    """A TimeSeries (number or [[t, v], ...]) as (times, values) arrays."""
-    if isinstance(value, (int, float)):
-        return np.zeros(1), np.array([float(value)])
-    arr = np.asarray(value, dtype=float).reshape(-1, 2)
-    return arr[:, 0].copy(), arr[:, 1].copy()
-
-
-def series_value(value, t: float) -> float:
-    tt, vv = series_table(value)
-    return float(table_value(tt, vv, tt.shape[0], float(t)))
 
 
 def _pack(tables: list[tuple[np.ndarray, np.ndarray]], channels: int):
@@ -363,21 +351,3 @@ def run_implicit_bc(op, bcs: ThermalBoundaryConditions, T: np.ndarray, times: li
         on_output(k, t_out, T)
     return {"steps": steps, "factorisations": len(cache), "T": T}
 
-
-class VelocitySchedule:
-    """Time-dependent prescribed velocities: v(t) = f(t) v0 on each boundary's particles and
-    components (``velocity_boundaries[].scale``), applied in config order (a later boundary wins
-    where they overlap, as for constant velocities)."""
-
-    def __init__(self, items):
-        self.items = []
-        for idx, comps, scale in items:
-            tt, vv = series_table(scale)
-            for d, comp in enumerate(comps):
-                if comp is not None:
-                    self.items.append((np.asarray(idx, dtype=np.int64), d, float(comp), tt, vv))
-
-    def apply(self, v_fixed: np.ndarray, t: float) -> None:
-        """Set the prescribed components of ``v_fixed`` [m/s] ((N, >= dim)) to their values at t."""
-        for idx, d, comp, tt, vv in self.items:
-            v_fixed[idx, d] = comp * float(table_value(tt, vv, tt.shape[0], float(t)))

@@ -55,15 +55,11 @@ class BodyMesh:
     excluded_upper: list | None = None
 
 
-def _resolve(path: Path, scene_path) -> Path:
-    p = Path(path)
-    if p.is_absolute():
-        return p
-    if scene_path is not None:
-        alt = Path(scene_path).parent / p
-        if alt.exists():
-            return alt
-    return p
+def _resolve(path: Path, scene_path, key: str = "") -> Path:
+    """The repository's path rule (mdsph.config.resolve_input_path): relative to the scene file."""
+    from mdsph.config import resolve_input_path
+
+    return resolve_input_path(path, scene_path, key=key)
 
 
 def _rotation(angles_deg, dim) -> np.ndarray:
@@ -201,10 +197,10 @@ def load_body_mesh(cfg, dim: int, scene_path, key: str) -> BodyMesh:
     import meshio
 
     where = str(scene_path) if scene_path is not None else "<scene>"
-    path = _resolve(cfg.file, scene_path)
+    path = _resolve(cfg.file, scene_path, f"{key}.file")
     if not path.exists():
-        raise ConfigError(f"{where}: key '{key}.file': {cfg.file} does not exist (relative paths are taken from the "
-                          f"scene file's folder, then the working directory)")
+        raise ConfigError(f"{where}: key '{key}.file': {cfg.file} does not exist (a relative path is taken from the "
+                          f"scene file's folder)")
     try:
         m = meshio.read(path)
     except Exception as exc:  # meshio raises many types for unreadable files

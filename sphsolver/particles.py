@@ -9,17 +9,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from mdsph.cards import read_card
+from mdsph.config import resolve_input_path
 from mdsph.errors import ArtefactError, ConfigError
 
 from .cells import cell_extents, cell_volumes
 from .scene import Region, Scene
-
-
-def series_value(value, t: float) -> float:
-    """A scene TimeSeries (number or (t, value) table) at time t."""
-    from .boundary_conditions import series_value as _sv
-
-    return _sv(value, t)
+from .time_tables import VelocitySchedule, series_value
 
 THERMAL_KEYS = ("density", "specific_heat", "conductivity")
 
@@ -88,7 +83,7 @@ class ParticleSet:
     cell_ext: np.ndarray | None = None      # (N, dim, 2) cell half-extents per axis (sphsolver.cells) [m]
     cell_vol: np.ndarray | None = None      # (N,) cell volume tiling the bodies (heat balance) [m^dim]
     meshes: dict = field(default_factory=dict)  # body index -> geometry_mesh.BodyMesh (mesh bodies)
-    v_schedule: object = None               # boundary_conditions.VelocitySchedule (time-dependent velocities)
+    v_schedule: object = None               # time_tables.VelocitySchedule (time-dependent velocities)
 
     def __post_init__(self):
         if self.dx_p is None:
@@ -122,10 +117,7 @@ def resolve_material(name: str, mat, scene_path: Path | None) -> ResolvedMateria
     source = "inline"
     sha = None
     if mat.card is not None:
-        card_path = Path(mat.card)
-        if not card_path.is_absolute() and scene_path is not None and not card_path.exists():
-            alt = Path(scene_path).parent / card_path
-            card_path = alt if alt.exists() else card_path
+        card_path = resolve_input_path(mat.card, scene_path, key=f"materials.{name}.card")
         try:
             props.update(read_card(card_path))
         except ArtefactError as exc:
@@ -362,7 +354,6 @@ def _mechanics(scene: Scene, ps: ParticleSet, where: str) -> None:
     ps.youngs = np.where(mech, E, 0.0)
     ps.nu = nu
     ps.shear = np.where(mech, ps.youngs / (2.0 * (1.0 + nu)), 0.0)
-    ps.bulk_modulus = np.where(mech, ps.bulk_modulus, ps.bulk_modulus)
     ps.alpha = np.where(np.isfinite(ps.alpha), ps.alpha, 0.0)
     ps.yield_stress = ys
     ps.model = model
@@ -396,7 +387,5 @@ def _mechanics(scene: Scene, ps: ParticleSet, where: str) -> None:
             schedule.append((np.flatnonzero(sel), vb.velocity, vb.scale))
     ps.v_fixed_mask, ps.v_fixed = mask, vals
     if schedule:
-        from .boundary_conditions import VelocitySchedule
-
         ps.v_schedule = VelocitySchedule(schedule)
     ps.v_init = np.where(mask, vals, v0)

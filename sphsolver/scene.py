@@ -12,7 +12,7 @@ from typing import Literal, Optional, Union
 
 from pydantic import Field, PositiveFloat, PositiveInt, model_validator
 
-from mdsph.config import SafeName, StrictModel, TimeWindow
+from mdsph.config import InputPathField, SafeName, StrictModel, TimeWindow
 
 
 class Resolution(StrictModel):
@@ -39,7 +39,7 @@ class Resolution(StrictModel):
 
 
 class Material(StrictModel):
-    card: Optional[Path] = Field(None, description="material card JSON (mdsph.material_card); inline keys override it")
+    card: Optional[Path] = InputPathField(None, description="material card JSON (mdsph.material_card); inline keys override it")
     density: Optional[PositiveFloat] = Field(None, description="rho [kg/m^3]")
     specific_heat: Optional[PositiveFloat] = Field(None, description="c_v [J/(kg K)]")
     conductivity: Optional[PositiveFloat] = Field(None, description="kappa [W/(m K)]")
@@ -74,7 +74,7 @@ class MeshGeometry(StrictModel):
     MSH/VTU/OBJ file without volume cells) is filled by a point-in-solid test; a volume mesh
     (tetrahedra/hexahedra; triangles/quads in 2D) by a point-in-cell test."""
 
-    file: Path = Field(description="mesh file (.stl, .msh, .vtu, .obj, ...); relative paths: to the scene file's folder")
+    file: Path = InputPathField(description="mesh file (.stl, .msh, .vtu, .obj, ...)")
     scale: Union[PositiveFloat, list[PositiveFloat]] = Field(
         1.0, description="scale factor(s) applied first (e.g. 1e-3 for a CAD export in mm)")
     rotate_deg: Optional[list[float]] = Field(
