@@ -86,6 +86,23 @@ def test_kill_and_resume_thermal_explicit(tmp_path):
     _resume_roundtrip(tmp_path, sc, t_kill=40.0)
 
 
+def test_kill_and_resume_thermal_with_surface_heat_and_tables(tmp_path):
+    """Surface heat and a ramped hold are functions of time: a resumed run must pick them up at
+    the checkpoint's time (and carry the ledger's surface term) to stay bitwise equal."""
+    sc = load_yaml(CONFIGS / "sph" / "plate2d_heat.yaml")
+    sc["time"] = {**sc["time"], "end": 150.0, "outputs": [10.0, 100.0]}
+    sc["temperature_boundaries"][0]["temperature"] = [[0.0, 273.0], [150.0, 400.0]]
+    sc["surface_heat"] = [
+        {"name": "gas", "kind": "convection", "region": {"body": "plate", "side": "ymax"},
+         "heat_transfer_coefficient": [[0.0, 10.0], [100.0, 200.0]], "ambient_temperature": 500.0},
+        {"name": "sky", "kind": "radiation", "region": {"body": "plate", "side": "ymin"},
+         "emissivity": 0.8, "ambient_temperature": 250.0}]
+    sc["checkpoint_interval_s"] = 0.0
+    sc["numerics"] = {"chunk_steps": 10}
+    sc["output_vtu"] = False
+    _resume_roundtrip(tmp_path, sc, t_kill=40.0)
+
+
 def test_kill_and_resume_coupled(tmp_path):
     sc = load_yaml(CONFIGS / "sph" / "plate2d_thermal_deformation.yaml")
     sc["resolution"] = {"dx": 0.02, "h_over_dx": 1.8}
