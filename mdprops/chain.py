@@ -218,19 +218,21 @@ def chained_thermo(workdir: Path, name: str = "run", cumulative: Sequence[str] =
     for i, e in enumerate(chain):
         th = read_thermo(wd / f"{name}.p{e['part']}.log", last_only=True)
         s = th["Step"]
-        have = bool(pieces) and len(pieces[-1]["Step"]) > 0 and pieces[-1]["Step"][-1] >= e["start"]
+        # the last part that printed anything (a part stopped by its budget before its first
+        # new thermo row contributes nothing: the next part restarts from the same checkpoint)
+        last = next((p for p in reversed(pieces) if len(p["Step"])), None)
+        have = last is not None and last["Step"][-1] >= e["start"]
         sel = s > e["start"] if (i > 0 and have) else s >= e["start"]
         if i + 1 < len(chain):
             sel &= s <= chain[i + 1]["start"]
         piece = {k: v[sel] for k, v in th.items()}
         if i > 0 and cumulative:
-            prev = pieces[-1]
-            at = np.flatnonzero(prev["Step"] == e["start"])
+            at = np.flatnonzero(last["Step"] == e["start"]) if last is not None else []
             if not len(at):
-                raise ConfigError(f"{wd}: part {e['part']} starts at step {e['start']}, which the previous part did not "
-                                  f"print; cannot continue the running totals {list(cumulative)}")
+                raise ConfigError(f"{wd}: part {e['part']} starts at step {e['start']}, which no earlier part "
+                                  f"printed; cannot continue the running totals {list(cumulative)}")
             for k in cumulative:
-                piece[k] = piece[k] + prev[k][at[-1]]
+                piece[k] = piece[k] + last[k][at[-1]]
         pieces.append(piece)
     keys = [k for k in pieces[0] if all(k in p for p in pieces)]
     return {k: np.concatenate([p[k] for p in pieces]) for k in keys}

@@ -185,10 +185,15 @@ def test_expansion_reference_ramp_and_hold_chain(crystal):
     hold = json.loads((work / "T_1" / "hold" / "chain.json").read_text())
     assert hold[0]["start"] == 1000            # the hold continues the ramp's steps
     with h5py.File(root / "x_ref" / "data.h5") as a, h5py.File(root / "x_chained" / "data.h5") as b:
-        for k in ("temperature", "length", "length_x"):
+        # A restart re-neighbours and reorders the force sums, and NPT amplifies the round-off:
+        # where the wall budget really splits the run (a loaded machine) the chained series
+        # differ from the uninterrupted one by 2.5-4.9e-4 (mean T) and 8e-7 (lengths), relative
+        # (measured); a thermostat/barostat state lost at a restart shows at the level of the
+        # Nose-Hoover oscillation (percent). Where the machine is quiet the budget may not split.
+        for k, tol in (("temperature", 2e-3), ("length", 1e-5), ("length_x", 1e-5)):
             x, y = a[f"/series/{k}"][:], b[f"/series/{k}"][:]
             assert len(x) == 3
-            assert np.max(np.abs(x - y)) <= 1e-7 * np.max(np.abs(x)), k
+            assert np.max(np.abs(x - y)) <= tol * np.max(np.abs(x)), k
 
 
 def test_conductivity_equilibration_and_production_chain(crystal):
@@ -217,3 +222,29 @@ def test_conductivity_equilibration_and_production_chain(crystal):
         assert len(e1) == len(e2) == 51 and np.max(np.abs(e1 - e2)) <= 1e-7 * np.max(np.abs(e1))
     ka, kb = np.array(a["results"]["kappa_blocks"]), np.array(b["results"]["kappa_blocks"])
     assert np.max(np.abs(ka - kb)) <= 1e-6 * np.max(np.abs(ka))
+
+
+def _log(path, rows):
+    """A minimal LAMMPS log: one run with Step, Temp, f_mp columns."""
+    text = "LAMMPS (22 Jul 2025)\n   Step          Temp          f_mp     \n"
+    text += "".join(f"  {s:8d}   {t:12.6f}   {m:12.6f}\n" for s, t, m in rows)
+    text += "Loop time of 1.0 on 1 procs for 10 steps with 10 atoms\n"
+    path.write_text(text)
+
+
+def test_chained_thermo_skips_a_part_that_printed_nothing_new(tmp_path):
+    """A part stopped by its wall budget right after it started (it printed only its start row)
+    is followed by a part from the same checkpoint: the running total f_mp still continues
+    from the last part that printed the start step (found under load: 'part 8 starts at step
+    3500, which the previous part did not print')."""
+    from mdprops.chain import chained_thermo
+
+    _log(tmp_path / "run.p0.log", [(s, 1.0, 0.1 * s) for s in range(0, 3600, 100)])      # 0..3500
+    _log(tmp_path / "run.p1.log", [(3500, 1.0, 0.0)])                                     # no progress
+    _log(tmp_path / "run.p2.log", [(s, 2.0, 0.1 * (s - 3500)) for s in range(3500, 5100, 100)])
+    (tmp_path / "chain.json").write_text(json.dumps([{"part": 0, "start": 0}, {"part": 1, "start": 3500},
+                                                     {"part": 2, "start": 3500}]))
+    th = chained_thermo(tmp_path, "run", cumulative=("f_mp",))
+    assert np.array_equal(th["Step"], np.arange(0, 5100, 100))        # every step once
+    assert np.allclose(th["f_mp"], 0.1 * th["Step"])                  # the running total continues
+    assert np.all(th["Temp"][th["Step"] > 3500] == 2.0)
