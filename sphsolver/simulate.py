@@ -172,6 +172,8 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         if t_int > 0 and tc.integrator == "explicit" else None,
         "correction_fallbacks": op.correction_fallbacks,
         "heat_consistency_residual": op.consistency_residual,
+        "heat_consistency_ok": (bool(op.consistency_residual <= CONSISTENCY_TOLERANCE)
+                                if scene.numerics.laplacian == "conservative" else None),
         "energy_balance": _balance_summary(out_dir / "particles.h5", energy_final),
         "output_times_s": times,
         "final_temperature_range_K": [float(np.min(T)), float(np.max(T))],
@@ -190,6 +192,11 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
             info(f"[yellow]energy balance[/]: residual {eb['final']['relative_residual']:.3g} (relative) exceeds "
                  f"{ENERGY_TOLERANCE:g}" + (" (the 'corrected' scheme is not conservative at free faces)"
                                             if scene.numerics.laplacian == "corrected" else ""), quiet)
+        if results["heat_consistency_ok"] is False:
+            info(f"[yellow]heat operator[/]: the conservative weights meet the consistency conditions only to "
+                 f"{op.consistency_residual:.3g} (relative; tolerance {CONSISTENCY_TOLERANCE:g}) with "
+                 f"{op.correction_fallbacks} weights clipped: energy is still conserved, but the Laplacian is less "
+                 f"accurate near faces and edges (known in 3D: docs/thermal-solver.md)", quiet)
         for name, errs in errors.items():
             txt = ", ".join(f"{e['time']:g} s: {e['max_abs_temperature_error_K']:.3g} K" for e in errs)
             info(f"  max |T - analytical| along '{name}': {txt}", quiet)
@@ -217,6 +224,10 @@ def energy_balance(op, T: np.ndarray, e0: float, boundary_J: float, t: float) ->
 
 #: a run whose energy balance misses by more than this (relative) says so
 ENERGY_TOLERANCE = 1e-9
+#: largest relative moment residual of the conservative weights called consistent: the 1D rod reaches
+#: 2e-14, the paper's 2D plate 7.4e-4 (its midline error vs the series stays <= 0.25 K); 3D boxes
+#: stop at 3-4e-2 and the meshed bracket at 0.47 (docs/thermal-solver.md, known limits)
+CONSISTENCY_TOLERANCE = 1e-2
 
 
 def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, bounds, chunk, bar,
