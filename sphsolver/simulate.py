@@ -20,6 +20,7 @@ from mdsph.progress import info, progress_bar
 from .cost import check_size, check_steps, estimate_particles
 from . import _threads
 from ._threads import set_threads
+from .boundary_conditions import build_boundary_conditions, run_implicit_bc
 from .kernels.heat import explicit_heat_steps_ledger
 from .output import read_probe_history, read_series
 from .particles import ParticleSet, build_particles
@@ -56,11 +57,14 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     ps = build_particles(scene, scene_path)
     t_build0 = _time.perf_counter()
     op = build_thermal_operator(ps, scene.heat_sources, scene.numerics.laplacian)
+    bcs = build_boundary_conditions(scene, ps, str(scene_path or "<scene>"))  # None: no surface heat/tables
     t_build = _time.perf_counter() - t_build0
     times = output_schedule(scene.time.end, scene.time.outputs)
 
     # --- time step
     limit, limit_method = op.stability_limit()
+    if bcs is not None and bcs.max_loss_rate(op.heat_capacity) > 0:
+        limit, limit_method = bcs.stability_limit(limit, op.heat_capacity), limit_method + "+surface_losses"
     paper_limit = float(np.min(1.5 * ps.rho * ps.c * ps.h ** 2 / ps.k))  # paper Eq. (Thermal_time_integration) as printed
     tc = scene.time
     if tc.integrator == "explicit":
@@ -84,6 +88,10 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     # by at most dt max(src) and min(T) down by dt max(-src) -> a runaway (|T| ~ 1e42 from a dt
     # just above the limit) is caught at the first chunk that leaves the widening band
     src_rate = (float(max(op.src.max(), 0.0)), float(max(-op.src.min(), 0.0))) if scene.heat_sources else (0.0, 0.0)
+    if bcs is not None:   # ambient and held-table temperatures bound the range too; fluxes widen it
+        bounds = (min(bounds[0], bcs.temperature_range[0]), max(bounds[1], bcs.temperature_range[1]))
+        up, down = bcs.heating_rates(op.heat_capacity)
+        src_rate = (src_rate[0] + up, src_rate[1] + down)
 
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,
                                         "laplacian": scene.numerics.laplacian, "integrator": tc.integrator},
@@ -91,13 +99,15 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
                    static={"initial_position": ps.x, "material_id": ps.material_id, "body_id": ps.body_id,
                            "fixed_temperature": ps.fixed.astype(np.int8),
                            "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume})
-    ledger = {"boundary_J": 0.0}
+    ledger = {"boundary_J": 0.0, "surface_J": 0.0}   # boundary_J: held particles + surface heat
     e0 = op.thermal_energy(ps.T_init)
 
     def on_output(k: int, t: float, T: np.ndarray, step: int = 0):
         bal = energy_balance(op, T, e0, ledger["boundary_J"], t)
-        run.write_output(k, step, t, ps.x, derived_fields(ps, T),
-                         observables={f"energy/{key}": val for key, val in bal.items() if key != "time_s"})
+        obs = {f"energy/{key}": val for key, val in bal.items() if key != "time_s"}
+        if bcs is not None:
+            obs["energy/surface_heat_energy_J"] = ledger["surface_J"]
+        run.write_output(k, step, t, ps.x, derived_fields(ps, T), observables=obs)
 
     t_int0 = _time.perf_counter()
     startup = seconds_since_process_start()
@@ -107,7 +117,21 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
                 progress_bar(f"simulate {scene.name}", total=float(scene.time.end), quiet=quiet, unit="s") as bar:
             if tc.integrator == "explicit":
                 stats = _explicit_with_checkpoints(op, ps, times, dt_max, run, on_output, (bounds, src_rate),
-                                                   scene.numerics.chunk_steps, bar, ledger)
+                                                   scene.numerics.chunk_steps, bar, ledger, bcs=bcs)
+                T = stats.pop("T")
+            elif bcs is not None:
+                done_bc = [0]         # run_implicit_bc reports once per step: count them for `step`
+
+                def on_step_bc(t):
+                    done_bc[0] += 1
+                    bar.update(completed=t, step=done_bc[0])
+                    signals.check()
+
+                stats = run_implicit_bc(op, bcs, ps.T_init.copy(), times, scheme=tc.implicit_scheme, dt=dt_max,
+                                        steps_per_output=tc.implicit_steps_per_output,
+                                        on_output=lambda k, t, T_: on_output(k, t, T_, step=done_bc[0]),
+                                        check=lambda T_, s_, t_: check_state(T_, s_, t_, ps.x, _band((bounds, src_rate), t_)),
+                                        on_progress=on_step_bc, ledger=ledger)
                 T = stats.pop("T")
             else:
                 done = [0]            # run_implicit reports once per step: count them for `step`
@@ -162,6 +186,8 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         if t_int > 0 and tc.integrator == "explicit" else None,
         "correction_fallbacks": op.correction_fallbacks,
         "heat_consistency_residual": op.consistency_residual,
+        "heat_consistency_ok": (bool(op.consistency_residual <= CONSISTENCY_TOLERANCE)
+                                if scene.numerics.laplacian == "conservative" else None),
         "energy_balance": _balance_summary(out_dir / "particles.h5", energy_final),
         "output_times_s": times,
         "final_temperature_range_K": [float(np.min(T)), float(np.max(T))],
@@ -180,6 +206,11 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
             info(f"[yellow]energy balance[/]: residual {eb['final']['relative_residual']:.3g} (relative) exceeds "
                  f"{ENERGY_TOLERANCE:g}" + (" (the 'corrected' scheme is not conservative at free faces)"
                                             if scene.numerics.laplacian == "corrected" else ""), quiet)
+        if results["heat_consistency_ok"] is False:
+            info(f"[yellow]heat operator[/]: the conservative weights meet the consistency conditions only to "
+                 f"{op.consistency_residual:.3g} (relative; tolerance {CONSISTENCY_TOLERANCE:g}) with "
+                 f"{op.correction_fallbacks} weights clipped: energy is still conserved, but the Laplacian is less "
+                 f"accurate near faces and edges (known in 3D: docs/thermal-solver.md)", quiet)
         for name, errs in errors.items():
             txt = ", ".join(f"{e['time']:g} s: {e['max_abs_temperature_error_K']:.3g} K" for e in errs)
             info(f"  max |T - analytical| along '{name}': {txt}", quiet)
@@ -207,10 +238,14 @@ def energy_balance(op, T: np.ndarray, e0: float, boundary_J: float, t: float) ->
 
 #: a run whose energy balance misses by more than this (relative) says so
 ENERGY_TOLERANCE = 1e-9
+#: largest relative moment residual of the conservative weights called consistent: the 1D rod reaches
+#: 2e-14, the paper's 2D plate 7.4e-4 (its midline error vs the series stays <= 0.25 K); 3D boxes
+#: stop at 3-4e-2 and the meshed bracket at 0.47 (docs/thermal-solver.md, known limits)
+CONSISTENCY_TOLERANCE = 1e-2
 
 
 def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, bounds, chunk, bar,
-                               ledger: dict) -> dict:
+                               ledger: dict, bcs=None) -> dict:
     """Forward Euler through ``times`` with checkpoints at chunk boundaries; resumable.
 
     The step count of each output interval is fixed from the interval's span, so a resumed
@@ -224,6 +259,7 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
         T[:] = arr["T"]
         k0, done0, step = meta["interval"], meta["done"], meta["step"]
         ledger["boundary_J"] = float(meta.get("boundary_J", 0.0))
+        ledger["surface_J"] = float(meta.get("surface_J", 0.0))
     steps_here = 0
     for k in range(k0, len(times)):
         t_out = times[k]
@@ -235,8 +271,13 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
             done = done0 if k == k0 else 0
             while done < nsteps:
                 m = min(chunk, nsteps - done)
-                ledger["boundary_J"] += explicit_heat_steps_ledger(T, work, op.nbr, op.cnt, op.a, op.src, dt, m,
-                                                                   op.heat_capacity, op.held_rows)
+                if bcs is None:
+                    ledger["boundary_J"] += explicit_heat_steps_ledger(T, work, op.nbr, op.cnt, op.a, op.src, dt, m,
+                                                                       op.heat_capacity, op.held_rows)
+                else:   # surface heat and held-temperature tables (sphsolver.boundary_conditions)
+                    e_held, e_surf = bcs.explicit_steps(T, work, op, dt, m, t_prev + done * dt)
+                    ledger["boundary_J"] += e_held + e_surf
+                    ledger["surface_J"] += e_surf
                 done += m
                 step += m
                 steps_here += m
@@ -245,12 +286,12 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
                 signals.check()              # a SIGINT/SIGTERM is raised here, between chunks
                 if done < nsteps:
                     run.checkpoint({"t": t_prev + done * dt, "interval": k, "done": done, "step": step,
-                                    "boundary_J": ledger["boundary_J"]}, {"T": T})
+                                    "boundary_J": ledger["boundary_J"], "surface_J": ledger["surface_J"]}, {"T": T})
         if k < len(run.frame_times):
             continue
         on_output(k, t_out, T, step=step)
         run.checkpoint({"t": t_out, "interval": k + 1, "done": 0, "step": step,
-                        "boundary_J": ledger["boundary_J"]}, {"T": T}, force=True)
+                        "boundary_J": ledger["boundary_J"], "surface_J": ledger["surface_J"]}, {"T": T}, force=True)
     return {"steps": step, "steps_this_process": steps_here, "T": T}
 
 

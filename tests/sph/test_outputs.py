@@ -52,7 +52,17 @@ def thermal_run(tmp_path_factory):
     return out, res
 
 
-@pytest.mark.parametrize("which", ["thermal_run", "coupled_run"])
+@pytest.fixture(scope="module")
+def implicit_run(tmp_path_factory):
+    d = copy.deepcopy(load_yaml(CONFIGS / "sph" / "plate2d_heat.yaml"))
+    d["resolution"] = {"dx": 0.05, "h_over_dx": 1.8}
+    d["time"] = {**d["time"], "end": 20.0, "outputs": [5.0, 10.0], "integrator": "implicit"}
+    out = tmp_path_factory.mktemp("implicit")
+    res = run_scene(validate(Scene, d, "<test>"), out, quiet=True)["results"]
+    return out, res
+
+
+@pytest.mark.parametrize("which", ["thermal_run", "implicit_run", "coupled_run"])
 def test_particles_h5_passes_the_h5md_check(which, request):
     out, res = request.getfixturevalue(which)
     assert check_h5md(out / "particles.h5") == []
