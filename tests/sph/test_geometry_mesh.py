@@ -213,7 +213,7 @@ def test_bracket_example_vtu_has_body_and_material_ids(tmp_path):
     body, mat = m.point_data["body_id"], m.point_data["material_id"]
     assert sorted(np.unique(body).tolist()) == [0, 1] and sorted(np.unique(mat).tolist()) == [0, 1]
     # the layer (body 1) is the polyimide on top: z >= 6 mm; the heated layer is warmer
-    z, T = m.points[:, 2], m.point_data["temperature"]
+    z, T = m.points[:, 2], m.point_data["temperature_K"]   # VTU names carry their unit
     assert np.all(z[body == 1] >= 0.006 - 1e-9) and np.all(z[body == 0] < 0.006)
     assert T[body == 1].max() > 295.0 > 293.0 > T[body == 0].max()   # gas heats the layer, the bare plate radiates
     # committed meshes = the script's output
