@@ -111,19 +111,39 @@ def deform_script(ff, *, data: str, timestep_fs: float, temperature: float, seed
     return "\n".join(cmds) + "\n"
 
 
+def lateral_barostat_fix(kind: str, *, p_atm: float, pdamp_fs: float, temperature: float, tdamp_fs: float,
+                         thermostat: bool, modulus_atm: float) -> list[str]:
+    """The time integration of uniaxial-stress tension: y and z barostatted at ``p_atm`` each
+    (``couple none``), x left to ``fix deform``. ``nose_hoover``: ``fix nph`` (or ``fix npt``
+    with ``thermostat``) on y and z; ``berendsen``: ``fix nve`` + ``fix press/berendsen`` (first-order
+    relaxation of the lateral box with time constant ~ pdamp; works at T -> 0, where the
+    Nose-Hoover barostat mass (N+1) kB T pdamp^2 vanishes and the box runs away)."""
+    lat = f"y {p_atm:.10g} {p_atm:.10g} {pdamp_fs:g} z {p_atm:.10g} {p_atm:.10g} {pdamp_fs:g} couple none"
+    if kind == "nose_hoover":
+        if thermostat:
+            return [f"fix ens all npt temp {temperature:g} {temperature:g} {tdamp_fs:g} {lat}"]
+        return [f"fix ens all nph {lat}"]
+    if kind == "berendsen":
+        return ["fix ens all nve", f"fix bar all press/berendsen {lat} modulus {modulus_atm:.10g} dilate all"]
+    raise ValueError(f"unknown lateral barostat {kind!r}")
+
+
 def deform_chain_scripts(ff, *, data: str, timestep_fs: float, temperature: float, seed: int, axes: str,
                          erate_per_fs: float, steps: int, thermo_every: int, restart_every: int,
-                         name: str = "run", pre_steps: int = 0, pre_tdamp_fs: float = 100.0) -> tuple[str, str]:
+                         name: str = "run", pre_steps: int = 0, pre_tdamp_fs: float = 100.0,
+                         ensemble: Optional[Sequence[str]] = None) -> tuple[str, str]:
     """(fresh, resume) inputs of one chained tensile/bulk run (:mod:`mdprops.chain`): the
     production run starts at step 0, writes ``ckpt/NAME.<step>.restart`` every ``restart_every``
     steps, may stop at a wall-time budget (``timer timeout``, inserted at the marker line) and
     then writes a restart; ``resume`` continues from ``{RESTART}`` with
     ``run N upto start 0 stop N`` and the same ``fix deform`` (whose start box LAMMPS keeps
-    in the restart file), so the box follows the uninterrupted run exactly."""
+    in the restart file), so the box follows the uninterrupted run exactly. ``ensemble``: the
+    integration fixes (default ``fix nve``; uniaxial stress: :func:`lateral_barostat_fix`)."""
     from .chain import RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
 
     spec = " ".join(f"{a} erate {erate_per_fs:.10g}" for a in axes)
-    prod = ["fix ens all nve", f"fix def all deform 1 {spec} remap x"] + checkpoint_commands(name, restart_every)
+    ens = list(ensemble) if ensemble else ["fix ens all nve"]
+    prod = ens + [f"fix def all deform 1 {spec} remap x"] + checkpoint_commands(name, restart_every)
     cmds = start_commands(ff, data=data)
     cmds += [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
     if pre_steps > 0:

@@ -35,7 +35,7 @@ os.umask(_UMASK)
 SCHEMA_VERSIONS: dict[str, int] = {
     "mdsph.simulate": 1,
     "mdsph.equilibrate": 1,
-    "mdsph.tensile": 1,
+    "mdsph.tensile": 2,      # 2: results.mode (uniaxial_strain | uniaxial_stress), lateral strains/stresses
     "mdsph.bulk": 1,
     "mdsph.conductivity": 1,
     "mdsph.expansion": 1,

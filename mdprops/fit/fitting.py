@@ -164,6 +164,31 @@ def poisson_ratio(E: float, K: float, sE: float = 0.0, sK: float = 0.0) -> tuple
     return float(nu), s
 
 
+def youngs_from_bulk_and_poisson(K: float, nu: float, sK: float = 0.0, snu: float = 0.0) -> tuple[float, float]:
+    """E = 3K (1 - 2 nu) of isotropic elasticity, first-order errors (K, nu independent)."""
+    E = 3.0 * K * (1.0 - 2.0 * nu)
+    return float(E), float(np.hypot(3.0 * (1.0 - 2.0 * nu) * sK, 6.0 * K * snu))
+
+
+def isotropic_from_c11_and_bulk(C11: float, K: float, sC: float = 0.0, sK: float = 0.0) -> dict:
+    """E, nu and G of an isotropic solid from the uniaxial-strain modulus C11 = K + 4G/3 and K
+    (the right reading of the paper's protocol, whose slope is C11): G = 3 (C11 - K)/4,
+    E = 9 K G/(3K + G), nu = (3K - 2G)/(2 (3K + G)); errors by first-order propagation
+    (numerical derivatives, C11 and K independent)."""
+    def f(c, k):
+        g = 0.75 * (c - k)
+        return np.array([9.0 * k * g / (3.0 * k + g), (3.0 * k - 2.0 * g) / (2.0 * (3.0 * k + g)), g])
+
+    v = f(C11, K)
+    hc, hk = 1e-6 * abs(C11) or 1.0, 1e-6 * abs(K) or 1.0
+    dc = (f(C11 + hc, K) - f(C11 - hc, K)) / (2 * hc)
+    dk = (f(C11, K + hk) - f(C11, K - hk)) / (2 * hk)
+    s = np.hypot(dc * sC, dk * sK)
+    return {"youngs_modulus": float(v[0]), "youngs_modulus_uncertainty": float(s[0]),
+            "poisson_ratio": float(v[1]), "poisson_ratio_uncertainty": float(s[1]),
+            "shear_modulus": float(v[2]), "shear_modulus_uncertainty": float(s[2])}
+
+
 def alpha_secant(coef, T, T0: float) -> np.ndarray:
     """alpha(T) = (L(T) - L(T0)) / (L(T0) (T - T0)) of L(T) = a T^2 + b T + c, i.e. the
     paper's Eq. for alpha-hat; equals (a (T + T0) + b) / L(T0) (finite also at T = T0)."""

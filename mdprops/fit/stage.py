@@ -158,7 +158,26 @@ def read_inputs(cfg: FitConfig, config_path: str | None) -> dict[str, StageInput
     for s in ("tensile", "bulk"):
         if not any(k.startswith("seeds/") for k in ins[s].data):
             raise ArtefactError(f"{ins[s].data_path}: no /seeds/seed_<k> datasets")
+    if tensile_mode(ins["tensile"]) == "uniaxial_stress":
+        _read_h5(ins["tensile"], {"average/strain": "1", "average/strain_lateral": "1"})
     return ins
+
+
+#: the tension protocols (tensile artefact ``results.mode``); schema version 1 knew only the first
+TENSILE_MODES = ("uniaxial_strain", "uniaxial_stress")
+
+
+def tensile_mode(inp: StageInput) -> str:
+    """The tension protocol of a tensile artefact: ``results.mode`` (schema version >= 2); a
+    version-1 artefact is the paper's uniaxial strain (y, z held), the only mode it had."""
+    version = inp.summary.get("schema_version")
+    mode = (inp.summary.get("results") or {}).get("mode")
+    if mode is None and version == 1:
+        return "uniaxial_strain"
+    if mode not in TENSILE_MODES:
+        raise ArtefactError(f"{inp.summary_path}: results.mode {mode!r} is not one of {', '.join(TENSILE_MODES)} "
+                            f"(tensile schema version {version})")
+    return mode
 
 
 def _seed_series(inp: StageInput, xname: str, yname: str) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -221,7 +240,7 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
     elif E0 <= 0:
         raise FitError(f"{te.data_path}: the fitted modulus E0 = b = {E0:.4g} Pa is not positive "
                        f"(sigma = a eps^2 + b eps + c; the tensile data do not stiffen under tension)")
-    out["tensile"] = {"fit": q, "linear": lin, "mask": qmask, "seed_fits": seed_fits, "seed_names": [n for n, *_ in seeds],
+    out["tensile"] = {"mode": tensile_mode(te), "fit": q, "linear": lin, "mask": qmask, "seed_fits": seed_fits, "seed_names": [n for n, *_ in seeds],
                       "seeds": seeds, "spread": spread, "uncertainty": unc, "E0": E0, "E0_unc": sE0}
     # bulk -------------------------------------------------------------------
     bu = ins["bulk"]
@@ -239,12 +258,47 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
     elif K <= 0:
         raise FitError(f"{bu.data_path}: the fitted bulk modulus K = {K:.4g} Pa is not positive "
                        f"(slope of p_r = -pressure against dV/V)")
-    nu, snu = F.poisson_ratio(E0, K, sE0, sK) if K != 0 else (float("nan"), float("nan"))
+    mode = out["tensile"]["mode"]
+    consistency: dict = {"tensile_mode": mode}
+    if mode == "uniaxial_stress":
+        # nu directly: minus the slope of the lateral strain (eps_yy + eps_zz)/2 against eps_xx
+        lat = te.data["average/strain_lateral"]
+        nf, _ = _fit(eps, lat, 1, tw, tmin, f"{te.data_path}: average lateral strain(eps) linear fit", "tensile")
+        nseed = []
+        for n, x, _y in seeds:
+            try:
+                ly = 0.5 * (te.data[f"seeds/{n}/strain_yy"] + te.data[f"seeds/{n}/strain_zz"])
+            except KeyError:
+                raise ArtefactError(f"{te.data_path}: seeds/{n} lacks strain_yy/strain_zz (uniaxial_stress "
+                                    f"layout, tensile schema version 2)") from None
+            nseed.append(_fit(x, ly, 1, tw, tmin, f"{te.data_path}: seeds/{n} lateral strain fit", "tensile")[0])
+        nspread = F.seed_spread(nseed)
+        nunc = F.combined_uncertainty(nf.stderr, nspread, len(nseed))
+        nu, snu = -float(nf.coef[0]), float(nunc[0])
+        out["tensile"].update({"nu_fit": nf, "nu_seed_fits": nseed, "nu_spread": nspread})
+        nu_what = "-d eps_lateral/d eps_xx of the uniaxial-stress run"
+        if K > 0:
+            e_k, se_k = F.youngs_from_bulk_and_poisson(K, nu, sK, snu)
+            sig = float(np.hypot(sE0, se_k))
+            consistency.update({
+                "relation": "E = 3K(1 - 2 nu)", "youngs_modulus": E0, "youngs_modulus_from_K_nu": e_k,
+                "youngs_modulus_from_K_nu_uncertainty": se_k, "relative_difference": (E0 - e_k) / E0 if E0 else None,
+                "z_score": (E0 - e_k) / sig if sig > 0 else None,
+                "consistent_within_2_sigma": bool(abs(E0 - e_k) <= 2 * sig) if sig > 0 else None,
+                "poisson_ratio_from_E_K": F.poisson_ratio(E0, K, sE0, sK)[0]})
+    else:
+        nu, snu = F.poisson_ratio(E0, K, sE0, sK) if K != 0 else (float("nan"), float("nan"))
+        nu_what = "(3K - E0)/(6K) with E0 the uniaxial-strain slope (C11)"
+        if K > 0 and E0 > K:
+            consistency.update({
+                "relation": "uniaxial strain: the slope is C11 = K + 4G/3, not E (paper's protocol)",
+                "C11": E0, "isotropic_from_C11_and_K": F.isotropic_from_c11_and_bulk(E0, K, sE0, sK)})
     if not (-1.0 < nu < 0.5) and (smoke or omitted):
         omitted["poisson_ratio"] = nu
     elif not (-1.0 < nu < 0.5):
-        raise FitError(f"E0 = {E0:.4g} Pa and K = {K:.4g} Pa give a Poisson ratio (3K - E0)/(6K) = {nu:.4g} "
+        raise FitError(f"E0 = {E0:.4g} Pa and K = {K:.4g} Pa: Poisson ratio {nu_what} = {nu:.4g} "
                        f"outside (-1, 0.5): the tensile and bulk fits are inconsistent")
+    out["elastic_consistency"] = consistency
     out["bulk"] = {"fit": bf, "mask": bmask, "seed_fits": bseed_fits, "seeds": bseeds, "spread": bspread,
                    "uncertainty": bunc, "K": K, "K_unc": sK, "nu": nu, "nu_unc": snu}
     # conductivity -----------------------------------------------------------
@@ -304,6 +358,11 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
     q = t["fit"]
     smoke = any(i.smoke for i in ins.values())
     flags = ["smoke"] if smoke else []
+    if t["mode"] == "uniaxial_strain":
+        flags.append("youngs_modulus_is_C11")
+    ec = r.get("elastic_consistency") or {}
+    if ec.get("consistent_within_2_sigma") is False:
+        flags.append("E_K_nu_inconsistent")
     eps_fit = q.x
     E_range = F.tangent_modulus(q.coef[0], q.coef[1], [eps_fit.min(), eps_fit.max()])
     if np.any(E_range <= 0):
@@ -319,14 +378,25 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
         "conductivity": _prop("conductivity", r["conductivity"]["value"], r["conductivity"]["std"],
                               "conductivity artefact results.kappa +- kappa_std (Mueller-Plathe rNEMD, paper Eq. with 2A)"),
         "youngs_modulus": _prop("youngs_modulus", t["E0"], t["E0_unc"],
-                                "E0 = b of the quadratic fit of the seed-averaged sigma_xx(eps) (eps -> 0 modulus)",
+                                ("E0 = b of the quadratic fit of the seed-averaged sigma_xx(eps) (eps -> 0 modulus) "
+                                 "of the uniaxial-stress run (y, z barostatted): Young's modulus"
+                                 if t["mode"] == "uniaxial_stress" else
+                                 "C11-derived: E0 = b of the quadratic fit of the seed-averaged sigma_xx(eps) of the "
+                                 "paper's uniaxial-strain run (y, z held): the constrained modulus C11, taken as E as "
+                                 "in the paper (see elastic_consistency for the isotropic E from C11 and K)"),
+                                tensile_mode=t["mode"],
                                 fit_stderr=float(q.stderr[1]),
                                 seed_spread=None if t["spread"] is None else float(t["spread"][1])),
         "bulk_modulus": _prop("bulk_modulus", b["K"], b["K_unc"],
                               "slope of the linear fit of p_r = -pressure against dV/V (seed average)",
                               fit_stderr=float(b["fit"].stderr[0]),
                               seed_spread=None if b["spread"] is None else float(b["spread"][0])),
-        "poisson_ratio": _prop("poisson_ratio", b["nu"], b["nu_unc"], "(3K - E0)/(6K), errors propagated"),
+        "poisson_ratio": _prop("poisson_ratio", b["nu"], b["nu_unc"],
+                               ("-d eps_lateral/d eps_xx: minus the slope of the linear fit of the seed-averaged "
+                                "lateral strain (eps_yy + eps_zz)/2 against eps_xx in the tensile window "
+                                "(uniaxial stress); uncertainty as for the moduli"
+                                if t["mode"] == "uniaxial_stress" else
+                                "(3K - E0)/(6K) with the C11-derived E0 (paper), errors propagated")),
         "thermal_expansion": _prop("thermal_expansion", x["alpha"], x["alpha_unc"],
                                    f"alpha(T) = (L(T) - L(T0))/(L(T0)(T - T0)) of the quadratic L(T) fit at "
                                    f"T = {x['T_alpha']:g} K, T0 = {x['T0']:g} K",
@@ -374,6 +444,7 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
                                   "linear": {"slope": float(x["linear"].coef[0]),
                                              "intercept": float(x["linear"].coef[1]), "unit": {"slope": "m/K",
                                                                                               "intercept": "m"}}},
+        "elastic_consistency": r.get("elastic_consistency"),
         "fit_residuals": {"stress_strain": _resid(q, "Pa"), "stress_strain_linear": _resid(t["linear"], "Pa"),
                           "bulk": _resid(b["fit"], "Pa"), "thermal_expansion": _resid(lq, "m"),
                           "thermal_expansion_linear": _resid(x["linear"], "m")},
@@ -446,6 +517,8 @@ def results_summary(r: dict, card: dict) -> dict:
     out.update({f"{k}_uncertainty": p[k]["uncertainty"] for k in p})
     out["stress_strain"] = {k: card["stress_strain"][k] for k in "abc"}
     out["alpha_temperature"] = r["expansion"]["T_alpha"]
+    out["tensile_mode"] = r["tensile"]["mode"]
+    out["elastic_consistency"] = card.get("elastic_consistency")
     out["flags"] = card["flags"]
     out["smoke"] = "smoke" in card["flags"]
     return out

@@ -12,11 +12,12 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
-from typing import Optional
+from typing import Literal, Optional
 
 import numpy as np
 from pydantic import Field
 
+from mdsph.config import StrictModel
 from mdsph.errors import ConfigError
 
 from .. import analysis, scripts
@@ -35,8 +36,42 @@ class DeformBase(StageBase):
     pre_equilibration_steps: int = Field(0, ge=0, description="optional NVT steps at temperature_K before deforming (paper: 0)")
 
 
+class LateralBarostat(StrictModel):
+    """How y and z are held at ``pressure_Pa`` in uniaxial-stress tension (``mode: uniaxial_stress``)."""
+    kind: Literal["nose_hoover", "berendsen"] = Field(
+        "nose_hoover", description="nose_hoover: fix nph (or npt with thermostat) on y and z, couple none; berendsen: "
+                                   "fix nve + fix press/berendsen on y and z (use it near T = 0, where the Nose-Hoover "
+                                   "barostat mass vanishes)")
+    pressure_Pa: float = Field(101325.0, description="lateral target pressure (1 atm)")
+    pdamp_s: Optional[float] = Field(None, gt=0, description="barostat damping time (default 1000 time steps)")
+    thermostat: bool = Field(False, description="nose_hoover only: also thermostat at temperature_K (fix npt); "
+                                                "default fix nph, i.e. no thermostat as in the paper's NVE tension")
+    tdamp_s: Optional[float] = Field(None, gt=0, description="thermostat damping time with thermostat (default 100 time steps)")
+    modulus_Pa: float = Field(5e9, gt=0, description="berendsen only: the bulk modulus that scales the box response "
+                                                      "(LAMMPS 'modulus')")
+
+
 class TensileConfig(DeformBase):
     steps: int = Field(100000, ge=1, description="deformation steps (paper: 100,000 -> 5% strain at 0.1 fs)")
+    mode: Literal["uniaxial_strain", "uniaxial_stress"] = Field(
+        "uniaxial_strain", description="uniaxial_strain: the paper's protocol, x deformed with y and z held (NVE): "
+                                       "the slope of sigma_xx(eps_xx) is the constrained modulus C11, not E; "
+                                       "uniaxial_stress: x deformed, y and z barostatted at lateral.pressure_Pa: "
+                                       "slope E, lateral contraction gives nu directly")
+    lateral: LateralBarostat = Field(default_factory=LateralBarostat,
+                                     description="the y/z barostat of mode uniaxial_stress (ignored otherwise)")
+    small_strain_max: float = Field(0.02, gt=0, description="strain window 0..small_strain_max of the convenience "
+                                                             "slopes in results (E or C11, nu); fitting is fit's job")
+
+    def ensemble(self) -> Optional[list[str]]:
+        """The integration fixes of the production run (None: NVE, the paper's protocol)."""
+        if self.mode == "uniaxial_strain":
+            return None
+        b = self.lateral
+        return scripts.lateral_barostat_fix(
+            b.kind, p_atm=b.pressure_Pa / ATM, pdamp_fs=(b.pdamp_s or 1000 * self.timestep_s) / FS,
+            temperature=self.temperature_K, tdamp_fs=(b.tdamp_s or 100 * self.timestep_s) / FS,
+            thermostat=b.thermostat, modulus_atm=b.modulus_Pa / ATM)
 
 
 class BulkConfig(DeformBase):
@@ -68,7 +103,8 @@ def build_seed_runs(cfg: DeformBase, state: EquilibratedState, work: Path, axes:
             state.force_field, data=str(state.data.resolve()), timestep_fs=dt_fs, temperature=cfg.temperature_K,
             seed=seed, axes=axes, erate_per_fs=erate_fs, steps=steps, thermo_every=cfg.thermo_every,
             restart_every=checkpoint_interval(cfg.run.restart_every, cfg.thermo_every),
-            pre_steps=cfg.pre_equilibration_steps)
+            pre_steps=cfg.pre_equilibration_steps,
+            ensemble=cfg.ensemble() if isinstance(cfg, TensileConfig) else None)
         runs.append(ChainedRun(workdir=str(wd), name="run", script=state.header() + fresh,
                                resume=state.header() + resume, begin=0, end=steps, thermo_every=cfg.thermo_every,
                                settings=run_settings.model_dump(), threads=threads, info={"seed": seed}))
@@ -95,6 +131,18 @@ def _check_seeds(cfg: DeformBase, config_path):
         raise ConfigError(f"{config_path}: key 'seeds': got {cfg.seeds}: seeds must be distinct")
 
 
+def _slope_window(x, y, upper):
+    """Least-squares slope of y(x) over 0 <= x <= upper (the whole range when shorter); NaN with < 3 points."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    sel = x <= min(upper, float(x.max()))
+    return float(analysis.linear_slope(x[sel], y[sel])[0]) if sel.sum() >= 3 else float("nan")
+
+
+def _spread(values):
+    v = [x for x in values if np.isfinite(x)]
+    return float(np.std(v, ddof=1)) if len(v) > 1 else None
+
+
 def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force: bool = False,
                 config_path: Optional[str] = None) -> dict:
     _check_seeds(cfg, config_path)
@@ -102,7 +150,8 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
     work = reset_work(out_dir, force)
     runs, wall, threads, workers, parts = _run_seeds(cfg, state, work, "x", cfg.steps, quiet, f"tensile {cfg.name}",
                                                      config_path)
-    ds, strains, stresses = {}, [], []
+    stress_mode = cfg.mode == "uniaxial_stress"
+    ds, strains, stresses, lats = {}, [], [], []
     for seed, th in zip(cfg.seeds, runs):
         lx = analysis.force_evaluation_lengths(th["Lx"], cfg.strain_rate_per_s * cfg.timestep_s)
         eps = analysis.engineering_strain(lx)
@@ -110,37 +159,69 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
         t = (th["Step"] - th["Step"][0]) * cfg.timestep_s
         g = f"/seeds/seed_{seed}"
         ds[f"{g}/strain"], ds[f"{g}/stress_xx"], ds[f"{g}/time"] = (eps, "1"), (sig, "Pa"), (t, "s")
+        # lateral box strains and stresses: zero / constant-box values in uniaxial strain, the
+        # barostat's response in uniaxial stress (y, z of the thermo row; their box is not moved
+        # by fix deform, so no force-evaluation shift)
+        eyy, ezz = analysis.engineering_strain(th["Ly"]), analysis.engineering_strain(th["Lz"])
+        ds[f"{g}/strain_yy"], ds[f"{g}/strain_zz"] = (eyy, "1"), (ezz, "1")
+        ds[f"{g}/stress_yy"], ds[f"{g}/stress_zz"] = (-th["Pyy"] * ATM, "Pa"), (-th["Pzz"] * ATM, "Pa")
         strains.append(eps)
         stresses.append(sig)
+        lats.append(0.5 * (eyy + ezz))
     grid, mean, std = analysis.average_curves(strains, stresses)
     ds["/average/strain"], ds["/average/stress_xx"], ds["/average/stress_xx_std"] = (grid, "1"), (mean, "Pa"), (std, "Pa")
+    _, lat_mean, lat_std = analysis.average_curves(strains, lats)
+    ds["/average/strain_lateral"], ds["/average/strain_lateral_std"] = (lat_mean, "1"), (lat_std, "1")
     attrs = {f"/seeds/seed_{s}": {"seed": s} for s in cfg.seeds}
+    attrs["/average"] = {"mode": cfg.mode}
+    attrs["/"] = {"mode": cfg.mode}
     write_h5(Path(out_dir) / "data.h5", ds, attrs)
-    # small-strain slope (first 2% or the whole range) as a convenience number; fitting is the fit stage's job
-    lim = grid <= min(0.02, grid.max())
-    slope = analysis.linear_slope(grid[lim], mean[lim])[0] if lim.sum() >= 3 else float("nan")
-    seed_slopes = []
-    for e, sg in zip(strains, stresses):   # the same fit per seed: the spread across seeds
-        sel = e <= min(0.02, grid.max())
-        seed_slopes.append(float(analysis.linear_slope(e[sel], sg[sel])[0]) if sel.sum() >= 3 else float("nan"))
+    # small-strain slopes as convenience numbers; fitting is the fit stage's job
+    slope = _slope_window(grid, mean, cfg.small_strain_max) if len(grid) >= 3 else float("nan")
+    seed_slopes = [_slope_window(e, sg, cfg.small_strain_max) for e, sg in zip(strains, stresses)]
     fig, ax = figure()
     for seed, e, s in zip(cfg.seeds, strains, stresses):
         ax.plot(e, s / 1e9, lw=0.6, alpha=0.6, label=f"seed {seed}")
     ax.plot(grid, mean / 1e9, "k", lw=2, label="average")
     ax.set_xlabel(r"strain $\varepsilon_{xx}$")
     ax.set_ylabel(r"virial stress $\sigma_{xx}$ (GPa)")
-    ax.set_title(f"{cfg.name}: uniaxial x, {cfg.strain_rate_per_s:g} /s")
+    what = "uniaxial stress (y, z barostatted)" if stress_mode else "uniaxial strain (y, z held)"
+    ax.set_title(f"{cfg.name}: {what}, {cfg.strain_rate_per_s:g} /s")
     ax.legend(fontsize=7, ncol=2)
     plot = save_figure(fig, Path(out_dir) / "plots" / "stress_strain.png")
+    files = [Path(out_dir) / "data.h5", plot]
     n = state.n_atoms
     results = {"n_atoms": n, "timestep_s": cfg.timestep_s, "smoke": cfg.smoke or state.smoke,
-               "force_field": state.force_field.describe(), "n_seeds": len(cfg.seeds),
+               "force_field": state.force_field.describe(), "n_seeds": len(cfg.seeds), "mode": cfg.mode,
                "strain_rate_per_s": cfg.strain_rate_per_s, "max_strain": float(grid.max()),
+               "small_strain_max": cfg.small_strain_max,
                "small_strain_slope_Pa": slope, "small_strain_slope_seeds_Pa": seed_slopes,
-               "small_strain_slope_seed_std_Pa": float(np.std(seed_slopes, ddof=1)) if len(seed_slopes) > 1 else None,
+               "small_strain_slope_seed_std_Pa": _spread(seed_slopes),
+               "small_strain_slope_is": "E (Young's modulus)" if stress_mode else "C11 (constrained modulus, not E)",
                "threads": threads, "workers": workers, "chain_parts": parts,
                "katom_steps_per_s": n * cfg.steps * len(cfg.seeds) / wall / 1e3 if wall > 0 else None}
-    return {"results": results, "files": [Path(out_dir) / "data.h5", plot], "inputs": state.inputs()}
+    if stress_mode:
+        nu = -_slope_window(grid, lat_mean, cfg.small_strain_max) if len(grid) >= 3 else float("nan")
+        nu_seeds = [-_slope_window(e, lt, cfg.small_strain_max) for e, lt in zip(strains, lats)]
+        lat_p = np.concatenate([0.5 * (th["Pyy"] + th["Pzz"]) * ATM for th in runs])
+        results.update({
+            "youngs_modulus_Pa": slope, "youngs_modulus_seeds_Pa": seed_slopes,
+            "youngs_modulus_seed_std_Pa": _spread(seed_slopes),
+            "poisson_ratio": nu, "poisson_ratio_seeds": nu_seeds, "poisson_ratio_seed_std": _spread(nu_seeds),
+            "lateral_pressure_target_Pa": cfg.lateral.pressure_Pa,
+            "lateral_pressure_mean_Pa": float(np.mean(lat_p)), "lateral_pressure_std_Pa": float(np.std(lat_p)),
+            "lateral_barostat": cfg.lateral.kind,
+            "final_lateral_strain": float(lat_mean[-1])})
+        fig, ax = figure()
+        for seed, e, lt in zip(cfg.seeds, strains, lats):
+            ax.plot(e, lt, lw=0.6, alpha=0.6, label=f"seed {seed}")
+        ax.plot(grid, lat_mean, "k", lw=2, label="average")
+        ax.set_xlabel(r"strain $\varepsilon_{xx}$")
+        ax.set_ylabel(r"lateral strain $(\varepsilon_{yy} + \varepsilon_{zz})/2$")
+        ax.set_title(f"{cfg.name}: nu ~ {nu:.3g} (slope over 0..{cfg.small_strain_max:g})")
+        ax.legend(fontsize=7, ncol=2)
+        files.append(save_figure(fig, Path(out_dir) / "plots" / "lateral_strain.png"))
+    return {"results": results, "files": files, "inputs": state.inputs()}
 
 
 def run_bulk(cfg: BulkConfig, out_dir: Path, *, quiet: bool = False, force: bool = False,

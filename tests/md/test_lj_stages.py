@@ -192,3 +192,81 @@ def test_equilibrate_resume_refuses_a_changed_finished_segment(tmp_path):
     msg = mdsph("equilibrate", LJ / "gas_equilibrate.yaml", "--out", out, "--quiet", "--set",
                 "segments.0.temperature_K=300", expect=2)
     assert "segments.0" in msg and "other settings" in msg and "Traceback" not in msg
+
+
+def test_fcc_uniaxial_stress_gives_E_and_nu_of_the_lattice_sums(fcc):
+    """Uniaxial stress along [100] (x deformed, y and z at 0 Pa through a Berendsen barostat) of
+    the fcc crystal at 0.01 K against the static lattice sums.
+
+    Reference: for each eps_xx the lateral strain eps_yy = eps_zz with sigma_yy = 0 and the
+    sigma_xx there (``ljref.uniaxial_stress_path``); its eps -> 0 slopes are the closed forms
+    E = (C11 - C12)(C11 + 2 C12)/(C11 + C12) and nu = C12/(C11 + C12) of the lattice-sum C11, C12
+    (checked here to 0.5%). Over the 0..1% window the crystal is already nonlinear (the window
+    slopes of the reference path differ from the closed forms by ~2% in E and ~5% in nu), so the
+    stage's window slopes are compared with the reference path's window slopes: 1%. The
+    Berendsen lag of the lateral box (~ nu rate tau = 4e-5) and its start-up transient (the
+    first ~0.2% strain) bound the pointwise lateral-strain error: 2e-4 after 0.5% strain."""
+    root, eq = fcc
+    s = run_stage("tensile", LJ / "fcc_tensile_stress.yaml", root / "tensile_stress", f"input={root / 'eq'}")
+    r = s["results"]
+    assert r["mode"] == "uniaxial_stress"
+    a = eq["results"]["final_box_m"][0] / 4 / SIG
+    c11, c12 = ljref.cubic_elastic_constants(a, 2.5)
+    E0, nu0 = ljref.uniaxial_stress_moduli(c11, c12)
+    with h5py.File(root / "tensile_stress" / "data.h5") as h5:
+        e, sig = h5["/average/strain"][:], h5["/average/stress_xx"][:]
+        lat = h5["/average/strain_lateral"][:]
+        eyy, ezz = h5["/seeds/seed_1/strain_yy"][:], h5["/seeds/seed_1/strain_zz"][:]
+        assert h5["/seeds/seed_1/strain_yy"].attrs["unit"] == "1"
+        assert h5["/"].attrs["mode"] == "uniaxial_stress"
+    assert e.max() > 0.035
+    ref_lat, ref_sig = ljref.uniaxial_stress_path(a, e, 2.5)
+    ref_sig = ref_sig * P_UNIT
+    # the closed forms are the reference path's eps -> 0 limit
+    tiny = np.linspace(0, 1e-3, 6)
+    tl, ts = ljref.uniaxial_stress_path(a, tiny, 2.5)
+    assert np.polyfit(tiny, ts, 1)[0] == pytest.approx(E0, rel=5e-3)
+    assert -np.polyfit(tiny, tl, 1)[0] == pytest.approx(nu0, rel=5e-3)
+    # pointwise along the path, after the barostat's start-up transient; lj/cut without shift
+    # makes sigma_xx jump where a neighbour shell crosses rc (near 2.4% strain), and the MD
+    # crosses it slightly later and relaxes to the new path over ~5 rows (measured: back within
+    # 1e5 Pa after 6 rows): rows from just before a jump of the reference to 8 after are left out
+    step = np.abs(np.diff(ref_sig))
+    jump = np.flatnonzero(step > 3 * np.median(step))
+    near_jump = np.zeros(e.size, bool)
+    for j in jump:
+        near_jump[max(0, j - 2):j + 9] = True
+    assert 1 <= len(jump) <= 2 and near_jump.sum() <= 22
+    late = (e >= 0.005) & ~near_jump
+    assert np.max(np.abs(sig[late] - ref_sig[late])) < 0.01 * np.max(np.abs(ref_sig))
+    assert np.max(np.abs(lat[late] - ref_lat[late])) < 2e-4
+    # cubic symmetry: y and z contract alike (independent barostats: ~1e-6 apart, 8e-6 at the jump)
+    assert np.max(np.abs(eyy - ezz)) < 2e-5 and np.max(np.abs(eyy - ezz)[late]) < 5e-6
+    # the stage's window slopes vs the reference path's window slopes
+    w = e <= r["small_strain_max"]
+    assert r["youngs_modulus_Pa"] == pytest.approx(np.polyfit(e[w], ref_sig[w], 1)[0], rel=0.01)
+    assert r["poisson_ratio"] == pytest.approx(-np.polyfit(e[w], ref_lat[w], 1)[0], rel=0.01)
+    # and, loosely, the 0 K closed forms (window nonlinearity, see above)
+    assert r["youngs_modulus_Pa"] == pytest.approx(E0 * P_UNIT, rel=0.04)
+    assert r["poisson_ratio"] == pytest.approx(nu0, rel=0.08)
+    # the lateral faces are free: |mean sigma_yy| far below sigma_xx
+    assert abs(r["lateral_pressure_mean_Pa"]) < 2e-3 * np.max(np.abs(ref_sig))
+    # E < C11: uniaxial stress is softer than the paper's uniaxial strain
+    assert r["youngs_modulus_Pa"] < 0.7 * c11 * P_UNIT
+
+
+def test_fcc_uniaxial_stress_nose_hoover_runs(fcc):
+    """The Nose-Hoover variant (fix nph on y and z, couple none, with fix deform on x) at 20 K,
+    where its barostat mass is finite: the lateral stress averages to ~0 and nu is near the
+    lattice-sum value (20 K is T* = 0.17: thermal softening and barostat oscillations; 15%)."""
+    root, eq = fcc
+    s = run_stage("tensile", LJ / "fcc_tensile_stress.yaml", root / "tensile_nh", f"input={root / 'eq'}",
+                  "temperature_K=20", "lateral.kind=nose_hoover", "lateral.pdamp_s=2e-12", "steps=4000",
+                  "strain_rate_per_s=1e9")
+    r = s["results"]
+    text = (root / "tensile_nh" / "work" / "seed_1" / "run.p0.in").read_text()
+    assert "fix ens all nph y 0 0 2000 z 0 0 2000 couple none" in text and "deform 1 x erate" in text
+    a = eq["results"]["final_box_m"][0] / 4 / SIG
+    _, nu0 = ljref.uniaxial_stress_moduli(*ljref.cubic_elastic_constants(a, 2.5))
+    assert r["poisson_ratio"] == pytest.approx(nu0, rel=0.15)
+    assert abs(r["lateral_pressure_mean_Pa"]) < 2e-3 * r["youngs_modulus_Pa"] * r["max_strain"]

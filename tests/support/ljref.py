@@ -86,3 +86,34 @@ def second_virial(T: float, rc: float) -> float:
 
     val = quad(f, 0.3, 1.0, limit=200)[0] + quad(f, 1.0, rc, limit=200)[0] - 0.3 ** 3 / 3
     return float(-2 * np.pi * val)
+
+
+def cubic_elastic_constants(a: float, rc: float, h: float = 1e-5) -> tuple[float, float]:
+    """(C11, C12) of the static fcc lattice (eps/sigma^3): -dP_xx/d eps_xx and -dP_yy/d eps_xx
+    (central differences along the uniaxial-strain path, lateral box fixed). At zero pressure
+    these are the Born elastic constants of the truncated crystal."""
+    pp = lattice_pressure_tensor(a, (h, 0, 0), rc)
+    pm = lattice_pressure_tensor(a, (-h, 0, 0), rc)
+    return float(-(pp[0, 0] - pm[0, 0]) / (2 * h)), float(-(pp[1, 1] - pm[1, 1]) / (2 * h))
+
+
+def uniaxial_stress_moduli(c11: float, c12: float) -> tuple[float, float]:
+    """Young's modulus and Poisson ratio of a cubic crystal pulled along [100] with the lateral
+    faces free: E = (C11 - C12)(C11 + 2 C12)/(C11 + C12), nu = C12/(C11 + C12)."""
+    return (c11 - c12) * (c11 + 2 * c12) / (c11 + c12), c12 / (c11 + c12)
+
+
+def uniaxial_stress_path(a: float, strains, rc: float) -> tuple[np.ndarray, np.ndarray]:
+    """Static uniaxial-stress path along [100]: for each eps_xx the lateral strain
+    eps_yy = eps_zz that zeroes P_yy, and sigma_xx = -P_xx there (tension positive)."""
+    from scipy.optimize import brentq
+
+    lat, sig = [], []
+    for e in np.asarray(strains, float):
+        def pyy(t, e=e):
+            return lattice_pressure_tensor(a, (e, t, t), rc)[1, 1]
+
+        t = brentq(pyy, -0.5 * abs(e) - 1e-3, 0.5 * abs(e) + 1e-3, xtol=1e-12)
+        lat.append(t)
+        sig.append(-lattice_pressure_tensor(a, (e, t, t), rc)[0, 0])
+    return np.array(lat), np.array(sig)

@@ -31,6 +31,9 @@ class Synthetic:
     tensile_points: int = 101
     max_strain: float = 0.05
     stress_noise: float = 20e6           # Pa, per seed per point
+    tensile_mode: str = "uniaxial_strain"    # or uniaxial_stress: lateral strains -nu eps written too
+    poisson: float = 0.5 * (1 - 6.39 / (3 * 3.8))   # nu with E = 3K(1 - 2nu) for the paper's E, K: 0.2197
+    lateral_noise: float = 2e-5          # strain, per seed per point
     # bulk: Eq. bmod in Pa (p_r = K eps_v + p0)
     bulk_coef: tuple = (3.8 * GPA, -0.0107 * GPA)
     bulk_points: int = 101
@@ -113,7 +116,7 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
     # tensile -----------------------------------------------------------------------
     eps = np.linspace(0.0, syn.max_strain, syn.tensile_points)
     rate = 5e10
-    stresses = []
+    stresses, laterals = [], []
     with atomic_path(dirs["tensile"] / "data.h5") as tmp, h5py.File(tmp, "w") as h5:
         for k in range(syn.n_seeds):
             s = syn.stress(eps) + rng.normal(0, syn.stress_noise, eps.size)
@@ -123,13 +126,23 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
             _ds(g, "strain", eps, "1")
             _ds(g, "stress_xx", s, "Pa")
             _ds(g, "time", eps / rate, "s")
+            lat = []
+            for ax in ("yy", "zz"):
+                e_ax = (-syn.poisson * eps + rng.normal(0, syn.lateral_noise, eps.size)
+                        if syn.tensile_mode == "uniaxial_stress" else np.zeros_like(eps))
+                _ds(g, f"strain_{ax}", e_ax, "1")
+                lat.append(e_ax)
+            laterals.append(0.5 * (lat[0] + lat[1]))
         S = np.stack(stresses)
         g = h5.create_group("average")
+        g.attrs["mode"] = syn.tensile_mode
         _ds(g, "strain", eps, "1")
         _ds(g, "stress_xx", S.mean(axis=0), "Pa")
         _ds(g, "stress_xx_std", S.std(axis=0, ddof=1) if syn.n_seeds > 1 else np.zeros_like(eps), "Pa")
+        _ds(g, "strain_lateral", np.mean(laterals, axis=0), "1")
     _finish(dirs["tensile"], "tensile", syn,
-            {"n_seeds": syn.n_seeds, "strain_rate_per_s": rate, "max_strain": syn.max_strain})
+            {"n_seeds": syn.n_seeds, "strain_rate_per_s": rate, "max_strain": syn.max_strain,
+             "mode": syn.tensile_mode})
 
     # bulk ----------------------------------------------------------------------------
     ev = np.linspace(0.0, syn.max_volumetric_strain, syn.bulk_points)
