@@ -67,12 +67,10 @@ def bulk_modulus_from_pressure(volumetric: np.ndarray, pressure: np.ndarray) -> 
 
 
 # ------------------------------------------------------------------ Muller-Plathe
-def mp_gradient(z: np.ndarray, temperature: np.ndarray, lz: float, exclude_bins: int = 1) -> tuple[float, float]:
-    """|dT/dz| from a Muller-Plathe profile (exchange slabs at bin 0 and bin n/2).
-
-    Fits a line to each half (slab bins and ``exclude_bins`` neighbours excluded) and returns the
-    mean of the two |slopes| and half their difference (a spread estimate)."""
-    n = len(z)
+def mp_fit_bins(n: int, exclude_bins: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Bin indices of the two gradient fits of a Muller-Plathe profile of ``n`` bins (cold slab
+    bin 0, hot slab bin n/2): each half without the slabs and ``exclude_bins`` neighbours on
+    each side (all bins between the slabs when that leaves fewer than 2)."""
     half = n // 2
     idx = np.arange(n)
     first = idx[(idx > exclude_bins) & (idx < half - exclude_bins)]
@@ -80,6 +78,35 @@ def mp_gradient(z: np.ndarray, temperature: np.ndarray, lz: float, exclude_bins:
     if len(first) < 2 or len(second) < 2:
         first = idx[(idx > 0) & (idx < half)]
         second = idx[(idx > half) & (idx < n)]
+    return first, second
+
+
+def block_mean_error(values) -> tuple[float, float, float, int]:
+    """(mean, std (ddof 1), standard error std/sqrt(n), n) of block estimates; std and error are
+    0 for a single block. The blocks must be longer than the correlation time for the error to
+    be that of the mean."""
+    v = np.asarray(values, float)
+    n = int(v.size)
+    if n == 0:
+        return float("nan"), float("nan"), float("nan"), 0
+    sd = float(v.std(ddof=1)) if n > 1 else 0.0
+    return float(v.mean()), sd, sd / np.sqrt(n), n
+
+
+def linear_r2(x, y) -> float:
+    """Coefficient of determination of the least-squares line through (x, y)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    a, b = np.polyfit(x, y, 1)
+    ss = float(np.sum((y - y.mean()) ** 2))
+    return float(1.0 - np.sum((y - (a * x + b)) ** 2) / ss) if ss > 0 else float("nan")
+
+
+def mp_gradient(z: np.ndarray, temperature: np.ndarray, lz: float, exclude_bins: int = 1) -> tuple[float, float]:
+    """|dT/dz| from a Muller-Plathe profile (exchange slabs at bin 0 and bin n/2).
+
+    Fits a line to each half (slab bins and ``exclude_bins`` neighbours excluded) and returns the
+    mean of the two |slopes| and half their difference (a spread estimate)."""
+    first, second = mp_fit_bins(len(z), exclude_bins)
     s1 = linear_slope(z[first], temperature[first])[0] if len(first) >= 2 else np.nan
     s2 = linear_slope(z[second], temperature[second])[0] if len(second) >= 2 else np.nan
     return float(np.nanmean([abs(s1), abs(s2)])), float(abs(abs(s1) - abs(s2)) / 2)

@@ -206,20 +206,42 @@ def conductivity_chain_scripts(ff, *, data: str, timestep_fs: float, temperature
                                equil_steps: int, tdamp_fs: float, exchange_every: int, nbins: int, swaps: int,
                                production_steps: int, sample_every: int, block_steps: int, thermo_every: int,
                                restart_every: int, kb: float, equil_final: str = "final.restart",
-                               equil_restart: Optional[str] = None) -> dict[str, tuple[str, str]]:
-    """Chained inputs of the conductivity stage: ``equil`` (NVT, steps 0 ... E, ends with a
-    restart) and ``production`` (NVE + Muller-Plathe, steps 0 ... P after ``reset_timestep 0``),
-    each as (fresh, resume). Production checkpoints fall on block boundaries (``block_steps``),
-    the profile of each submission goes to ``profile.{PART}.txt`` and ``f_mp`` restarts at 0 in
-    each submission (``chain.chained_thermo(cumulative=["f_mp"])`` adds the running totals)."""
+                               equil_restart: Optional[str] = None, npt_steps: int = 0, p_atm: float = 1.0,
+                               pdamp_fs: float = 1000.0, npt_tdamp_fs: Optional[float] = None,
+                               npt_restart: Optional[str] = None) -> dict[str, tuple[str, str]]:
+    """Chained inputs of the conductivity stage: ``npt`` (NPT at ``temperature`` / ``p_atm``,
+    steps 0 ... N, ends with ``final.restart``: the paper's "equilibrated at 300 K and 1 atm"),
+    ``equil`` (NVT at the NPT's final box, steps 0 ... E, ends with a restart) and ``production``
+    (NVE + Muller-Plathe, steps 0 ... P after ``reset_timestep 0``), each as (fresh, resume);
+    the first phase present creates the velocities. Production checkpoints fall on block
+    boundaries (``block_steps``), the profile of each submission goes to ``profile.{PART}.txt``
+    and ``f_mp`` restarts at 0 in each submission (``chain.chained_thermo(cumulative=["f_mp"])``
+    adds the running totals)."""
     from .chain import PART_MARK, RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
 
     out = {}
+    if npt_steps > 0:
+        if npt_restart is None:
+            raise ValueError("an NPT phase needs npt_restart (the restart the next phase starts from)")
+        out["npt"] = chained_npt_scripts(
+            ff, start_data=data, timestep_fs=timestep_fs, t0=temperature, t1=temperature, p_atm=p_atm,
+            tdamp_fs=npt_tdamp_fs or tdamp_fs, pdamp_fs=pdamp_fs, couple="iso", fix_id="npt", begin=0,
+            steps=npt_steps, thermo_every=thermo_every, restart_every=restart_every, seed=seed,
+            final=["write_restart final.restart"])
+
+    def start(kind_restart: Optional[str]) -> list[str]:
+        """The start of a phase's fresh input: the previous phase's restart, or the data file
+        with new velocities when it is the first phase."""
+        if kind_restart is not None:
+            return start_commands(ff, restart=kind_restart) + [f"timestep {timestep_fs:g}"]
+        return start_commands(ff, data=data) + [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
+
+    before_equil = npt_restart if npt_steps > 0 else None
     if equil_steps > 0:
         body = thermo_commands(thermo_every) + [f"fix eq all nvt temp {temperature:g} {temperature:g} {tdamp_fs:g}"]
         body += checkpoint_commands("run", restart_every)
         fin = finish_commands("run", equil_steps, [f"write_restart {equil_final}"])
-        fresh = start_commands(ff, data=data) + [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
+        fresh = start(before_equil) + (["reset_timestep 0"] if before_equil else [])
         fresh += body + [TIMER_MARK, f"run {int(equil_steps)}"] + fin
         res = start_commands(ff, restart=RESTART_MARK) + [f"timestep {timestep_fs:g}"] + body
         res += [TIMER_MARK, f"run {int(equil_steps)} upto start 0 stop {int(equil_steps)}"] + fin
@@ -233,10 +255,7 @@ def conductivity_chain_scripts(ff, *, data: str, timestep_fs: float, temperature
     prod += thermo_commands(thermo_every, extra="f_mp")
     prod += checkpoint_commands("run", block_steps if restart_every > 0 else 0)
     fin = finish_commands("run", production_steps)
-    if equil_steps > 0:
-        fresh = start_commands(ff, restart=equil_restart) + [f"timestep {timestep_fs:g}"]
-    else:
-        fresh = start_commands(ff, data=data) + [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
+    fresh = start(equil_restart if equil_steps > 0 else before_equil)
     fresh += ["reset_timestep 0"] + prod + [TIMER_MARK, f"run {int(production_steps)}"] + fin
     res = start_commands(ff, restart=RESTART_MARK) + [f"timestep {timestep_fs:g}"] + prod
     res += [TIMER_MARK, f"run {int(production_steps)} upto start 0 stop {int(production_steps)}"] + fin

@@ -37,7 +37,7 @@ SCHEMA_VERSIONS: dict[str, int] = {
     "mdsph.equilibrate": 1,
     "mdsph.tensile": 2,      # 2: results.mode (uniaxial_strain | uniaxial_stress), lateral strains/stresses
     "mdsph.bulk": 1,
-    "mdsph.conductivity": 1,
+    "mdsph.conductivity": 2,  # 2: NPT segment (results.npt), kappa_sem of the blocks, fit_region, /blocks
     "mdsph.expansion": 1,
     "mdsph.fit": 1,
     "mdsph.material_card": 1,

@@ -3,6 +3,7 @@ name: conductivity_smoke
 smoke: true
 input: ../../runs/equilibrate/equilibrate_smoke
 temperature_K: 300
+npt: {enabled: false}    # the smoke chain skips the NPT segment (default for smoke configs)
 equilibration_steps: 100
 exchange_every: 10
 slab_width_m: 4.0e-10

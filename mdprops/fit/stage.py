@@ -304,14 +304,21 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
     # conductivity -----------------------------------------------------------
     co = ins["conductivity"]
     res = co.summary["results"]
+    # schema version >= 2: the standard error of the per-block kappa (kappa_sem) is the
+    # uncertainty of the mean; version 1 had only the block spread kappa_std
+    unc_key = "kappa_sem" if res.get("kappa_sem") is not None else "kappa_std"
     try:
         kappa = float(res["kappa"])
-        kappa_std = float(res.get("kappa_std")) if res.get("kappa_std") is not None else None
+        kappa_std = float(res.get(unc_key)) if res.get(unc_key) is not None else None
     except (TypeError, ValueError):
-        raise ArtefactError(f"{co.summary_path}: results.kappa {res.get('kappa')!r} is not a number") from None
+        raise ArtefactError(f"{co.summary_path}: results.kappa {res.get('kappa')!r} or {unc_key} "
+                            f"{res.get(unc_key)!r} is not a number") from None
     if not np.isfinite(kappa) or kappa <= 0:
         raise FitError(f"{co.summary_path}: conductivity kappa = {kappa!r} W/(m K) is not positive")
-    out["conductivity"] = {"value": kappa, "std": kappa_std}
+    out["conductivity"] = {"value": kappa, "std": kappa_std, "uncertainty_key": unc_key,
+                           "blocks_used": res.get("kappa_blocks_used"),
+                           "slab_temperature_difference": res.get("slab_temperature_difference"),
+                           "npt": (res.get("npt") or {}).get("enabled")}
     # expansion -------------------------------------------------------------
     ex = ins["expansion"]
     e = cfg.expansion
@@ -376,7 +383,13 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
                          f"of the trace ({r['density']['n_tail']} samples)", standard_error=r["density"]["sem"]),
         "specific_heat": _prop("specific_heat", sh.value, sh.uncertainty, f"input: {sh.source}"),
         "conductivity": _prop("conductivity", r["conductivity"]["value"], r["conductivity"]["std"],
-                              "conductivity artefact results.kappa +- kappa_std (Mueller-Plathe rNEMD, paper Eq. with 2A)"),
+                              f"conductivity artefact results.kappa +- {r['conductivity']['uncertainty_key']} "
+                              f"(Mueller-Plathe rNEMD, paper Eq. with 2A; "
+                              + ("standard error of the per-block kappa" if r["conductivity"]["uncertainty_key"]
+                                 == "kappa_sem" else "spread of the per-block kappa")
+                              + f"; NPT before the exchange: {r['conductivity']['npt']})",
+                              blocks_used=r["conductivity"]["blocks_used"],
+                              slab_temperature_difference=r["conductivity"]["slab_temperature_difference"]),
         "youngs_modulus": _prop("youngs_modulus", t["E0"], t["E0_unc"],
                                 ("E0 = b of the quadratic fit of the seed-averaged sigma_xx(eps) (eps -> 0 modulus) "
                                  "of the uniaxial-stress run (y, z barostatted): Young's modulus"

@@ -15,6 +15,7 @@ from typing import Optional
 import numpy as np
 from pydantic import Field, model_validator
 
+from mdsph.config import StrictModel
 from mdsph.errors import ConfigError
 
 from .. import analysis, scripts
@@ -23,13 +24,27 @@ from ..cluster import is_batch, task_settings
 from ..engine import read_chunks
 from ..executor import map_tasks
 from ..settings import choose_threads
-from ..units import ANGSTROM, FS, KB_REAL, KCAL_PER_MOL
+from ..units import ANGSTROM, ATM, FS, KB_REAL, KCAL_PER_MOL
 from .common import EquilibratedState, StageBase, data_box, figure, reset_work, save_figure, write_h5
+
+
+class NptEquilibration(StrictModel):
+    """The paper's "equilibrated at 300 K and 1 atm": NPT at temperature_K before the NVT/NVE phases."""
+    enabled: Optional[bool] = Field(None, description="run the NPT segment; default (null): on unless the config is a smoke config")
+    steps: int = Field(10000, ge=1, description="NPT steps (the exchange starts from the final NPT box)")
+    pressure_Pa: float = Field(101325.0, description="target pressure (paper: 1 atm)")
+    tdamp_s: Optional[float] = Field(None, gt=0, description="thermostat damping (default: the stage's tdamp_s)")
+    pdamp_s: Optional[float] = Field(None, gt=0, description="barostat damping (default 1000 time steps)")
+
+    def active(self, smoke: bool) -> bool:
+        return (not smoke) if self.enabled is None else self.enabled
 
 
 class ConductivityConfig(StageBase):
     temperature_K: float = Field(300.0, gt=0, description="mean temperature (paper: 300 K)")
     seed: int = Field(12345, description="velocity seed")
+    npt: NptEquilibration = Field(default_factory=NptEquilibration,
+                                  description="NPT equilibration at temperature_K / pressure_Pa before the exchange")
     equilibration_steps: int = Field(10000, ge=0, description="NVT steps before the exchange starts")
     tdamp_s: float = Field(1e-14, gt=0, description="NVT damping time of the equilibration")
     exchange_every: int = Field(100, ge=1, description="steps between kinetic-energy swaps")
@@ -61,14 +76,23 @@ def build_runs(cfg: ConductivityConfig, state, work: Path, nbins: int, threads: 
     """The chained runs (equilibration, production) of the stage; nothing is run."""
     rs = task_settings(cfg.run).model_dump()
     equil_dir = work / "equil"
+    npt_dir = work / "npt"
+    npt_steps = cfg.npt.steps if cfg.npt.active(cfg.smoke) else 0
     sc = scripts.conductivity_chain_scripts(
         state.force_field, data=str(Path(state.data).resolve()), timestep_fs=cfg.timestep_s / FS,
         temperature=cfg.temperature_K, seed=cfg.seed, equil_steps=cfg.equilibration_steps, tdamp_fs=cfg.tdamp_s / FS,
         exchange_every=cfg.exchange_every, nbins=nbins, swaps=cfg.swaps, production_steps=cfg.production_steps,
         sample_every=cfg.sample_every, block_steps=cfg.block_steps, thermo_every=cfg.thermo_every,
         restart_every=checkpoint_interval(cfg.run.restart_every, cfg.thermo_every), kb=KB_REAL,
-        equil_restart=str((equil_dir / "final.restart").resolve()))
+        equil_restart=str((equil_dir / "final.restart").resolve()), npt_steps=npt_steps,
+        p_atm=cfg.npt.pressure_Pa / ATM, pdamp_fs=(cfg.npt.pdamp_s or 1000 * cfg.timestep_s) / FS,
+        npt_tdamp_fs=(cfg.npt.tdamp_s / FS) if cfg.npt.tdamp_s else None,
+        npt_restart=str((npt_dir / "final.restart").resolve()))
     runs = []
+    if "npt" in sc:
+        f, r = sc["npt"]
+        runs.append(ChainedRun(str(npt_dir), "run", state.header() + f, state.header() + r, 0,
+                               npt_steps, cfg.thermo_every, rs, threads, {"phase": "npt"}))
     if "equil" in sc:
         f, r = sc["equil"]
         runs.append(ChainedRun(str(equil_dir), "run", state.header() + f, state.header() + r, 0,
@@ -115,10 +139,12 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
     threads = 1 if batch else choose_threads(cfg.run, 1)
     runs = build_runs(cfg, state, work, nbins, threads)
     t0 = time.perf_counter()
-    total = cfg.equilibration_steps + cfg.production_steps
+    npt_steps = cfg.npt.steps if cfg.npt.active(cfg.smoke) else 0
+    total = npt_steps + cfg.equilibration_steps + cfg.production_steps
     map_tasks(run_sequence, [ChainSequence(runs)], cfg.run, label=f"conductivity {cfg.name}", quiet=quiet,
               work=(state.n_atoms, total))
     wall = time.perf_counter() - t0
+    npt = npt_report(work / "npt", cfg, npt_steps, state) if npt_steps else {"enabled": False}
     prod_dir = work / "production"
     th = chained_thermo(prod_dir, cumulative=["f_mp"])
     has = "f_mp" in th
@@ -128,11 +154,12 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
     step, emp, lxs, lys = th["Step"][sel], th["f_mp"][sel], th["Lx"][sel], th["Ly"][sel]
     energy = emp * KCAL_PER_MOL          # J, cumulative (sign: LAMMPS convention)
     area = float(np.mean(lxs * lys)) * ANGSTROM ** 2
+    lz = float(np.mean(th["Lz"])) if "Lz" in th else lz        # the production box (after NPT)
     tsteps, prof, zc = chained_profile(prod_dir)
     zc = zc * lz * ANGSTROM
     nblk = len(tsteps)
     first = int(np.floor(cfg.discard_fraction * nblk))
-    kap, grads, fluxes, dts = [], [], [], []
+    kap, grads, fluxes, dts, t_hot, t_cold = [], [], [], [], [], []
     for b in range(first, nblk):
         s1 = tsteps[b]
         s0 = s1 - cfg.block_steps
@@ -144,6 +171,8 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
         grads.append(g)
         fluxes.append(abs(e1 - e0) / (2 * area * dur))
         dts.append(analysis.slab_delta_t(prof[b]))
+        t_hot.append(float(prof[b][nbins // 2]))
+        t_cold.append(float(prof[b][0]))
     if not kap:
         raise ConfigError(f"{config_path}: key 'discard_fraction': no averaging block left "
                           f"({nblk} blocks, discard_fraction {cfg.discard_fraction})")
@@ -153,23 +182,71 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
     flux = float(np.mean(fluxes))
     d_t = float(np.mean(dts))
     kappa_slab = flux / (abs(d_t) / (lz * ANGSTROM / 2)) if d_t else float("nan")
+    k_mean, k_std, k_sem, k_n = analysis.block_mean_error(kap)
+    dt_mean, dt_std, dt_sem, _ = analysis.block_mean_error(dts)
+    # the same Eq. from the time-averaged profile and the whole exchanged energy (ratio of means)
+    g_all, g_half_diff = analysis.mp_gradient(zc, mean_prof, lz * ANGSTROM, cfg.exclude_bins)
+    e_used = np.interp(tsteps[-1], step, energy) - np.interp(tsteps[first] - cfg.block_steps, step, energy)
+    kappa_profile = analysis.mp_conductivity(e_used, area, k_n * cfg.block_steps * cfg.timestep_s, g_all)
+    b1, b2 = analysis.mp_fit_bins(nbins, cfg.exclude_bins)
+    fit_region = {
+        "exclude_bins": cfg.exclude_bins, "cold_slab_bin": 0, "hot_slab_bin": nbins // 2,
+        "bins_first_half": [int(b1[0]), int(b1[-1])], "bins_second_half": [int(b2[0]), int(b2[-1])],
+        "z_first_half_m": [float(zc[b1[0]]), float(zc[b1[-1]])],
+        "z_second_half_m": [float(zc[b2[0]]), float(zc[b2[-1]])],
+        "r2_first_half": analysis.linear_r2(zc[b1], mean_prof[b1]),
+        "r2_second_half": analysis.linear_r2(zc[b2], mean_prof[b2]),
+        "gradient_half_difference_K_per_m": g_half_diff}
     write_h5(Path(out_dir) / "data.h5", {
         "/profile/z": (zc, "m"), "/profile/temperature": (mean_prof, "K"),
         "/profile/block_temperature": (prof, "K"), "/profile/block_step": (tsteps.astype(np.int64), "1"),
+        "/blocks/kappa": (kap, "W/(m K)"), "/blocks/slab_temperature_difference": (np.array(dts), "K"),
+        "/blocks/temperature_gradient": (np.array(grads), "K/m"), "/blocks/heat_flux": (np.array(fluxes), "W/m^2"),
         "/exchange/time": ((step - step[0]) * cfg.timestep_s, "s"), "/exchange/cumulative_energy": (energy, "J")},
-        attrs={"/profile": {"area": area, "lz": lz * ANGSTROM, "nbins": nbins, "blocks_used": len(kap)}})
+        attrs={"/profile": {"area": area, "lz": lz * ANGSTROM, "nbins": nbins, "blocks_used": len(kap),
+                            "blocks_discarded": first}})
     fig, ax = figure()
     ax.plot(zc * 1e9, mean_prof, "o-")
+    for b, c in ((b1, "C1"), (b2, "C2")):
+        ax.plot(zc[b] * 1e9, mean_prof[b], "o", color=c, label="fit region" if c == "C1" else None)
     ax.set_xlabel("z (nm)")
     ax.set_ylabel("temperature (K)")
-    ax.set_title(f"{cfg.name}: kappa = {kap.mean():.3g} +- {kap.std(ddof=1) if len(kap) > 1 else 0:.2g} W/mK")
+    ax.set_title(f"{cfg.name}: kappa = {k_mean:.3g} +- {k_sem:.2g} W/mK ({k_n} blocks, standard error)")
+    ax.legend(fontsize=8)
     plot = save_figure(fig, Path(out_dir) / "plots" / "profile.png")
     n = state.n_atoms
     results = {"n_atoms": n, "timestep_s": cfg.timestep_s, "smoke": cfg.smoke or state.smoke,
                "force_field": state.force_field.describe(),
-               "kappa": float(kap.mean()), "kappa_std": float(kap.std(ddof=1)) if len(kap) > 1 else 0.0,
-               "kappa_blocks": kap.tolist(), "heat_flux": flux, "temperature_gradient": g_mean,
-               "slab_temperature_difference": d_t, "kappa_slab_formula": kappa_slab,
+               "kappa": k_mean, "kappa_std": k_std, "kappa_sem": k_sem, "kappa_blocks_used": k_n,
+               "kappa_blocks_discarded": first, "kappa_block_time_s": cfg.block_steps * cfg.timestep_s,
+               "kappa_uncertainty_method": "standard error of the per-block kappa (std/sqrt(n) over the blocks "
+                                           "after discard_fraction); kappa_std is their spread",
+               "kappa_blocks": kap.tolist(), "kappa_mean_profile": kappa_profile,
+               "heat_flux": flux, "temperature_gradient": g_mean,
+               "slab_temperature_difference": dt_mean, "slab_temperature_difference_sem": dt_sem,
+               "slab_temperature_difference_std": dt_std,
+               "hot_slab_temperature": float(np.mean(t_hot)), "cold_slab_temperature": float(np.mean(t_cold)),
+               "kappa_slab_formula": kappa_slab, "fit_region": fit_region, "npt": npt,
                "n_slabs": nbins, "area_m2": area, "lz_m": lz * ANGSTROM, "threads": threads,
                "katom_steps_per_s": n * total / wall / 1e3 if wall > 1e-3 and total else None}
     return {"results": results, "files": [Path(out_dir) / "data.h5", plot], "inputs": state.inputs()}
+
+
+def npt_report(npt_dir: Path, cfg: ConductivityConfig, steps: int, state) -> dict:
+    """What the NPT segment did: volume at its start and end, mean pressure and volume over its
+    second half (standard error from 5 blocks), how far the final box (where the exchange
+    starts) is from the mean volume."""
+    th = chained_thermo(npt_dir)
+    vol = th["Volume"] * ANGSTROM ** 3
+    p = th["Press"] * ATM
+    half = slice(len(vol) // 2, None)
+    blocks_p = [float(np.mean(c)) for c in np.array_split(p[half], 5) if len(c)]
+    p_mean, _, p_sem, _ = analysis.block_mean_error(blocks_p)
+    v_mean = float(np.mean(vol[half]))
+    return {"enabled": True, "steps": steps, "pressure_target_Pa": cfg.npt.pressure_Pa,
+            "temperature_mean_K": float(np.mean(th["Temp"][half])),
+            "pressure_mean_Pa": p_mean, "pressure_sem_Pa": p_sem, "pressure_std_Pa": float(np.std(p[half])),
+            "volume_initial_m3": float(vol[0]), "volume_final_m3": float(vol[-1]), "volume_mean_m3": v_mean,
+            "volume_change_fraction": float(vol[-1] / vol[0] - 1.0),
+            "final_volume_vs_mean": float(vol[-1] / v_mean - 1.0),
+            "density_mean_kg_m3": state.mass_kg / v_mean if np.isfinite(state.mass_kg) else None}

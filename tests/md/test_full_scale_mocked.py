@@ -166,7 +166,11 @@ def test_bulk_full_scale_commands(mocked):
 
 
 def test_conductivity_full_scale_commands(mocked):
-    equil, s = mocked["conductivity_scripts"]
+    npt, equil, s = mocked["conductivity_scripts"]
+    # the paper's "equilibrated at 300 K and 1 atm": NPT first, new velocities there
+    assert "fix npt all npt temp 300 300 10 iso 1 1 100\n" in npt and "run 100000\n" in npt
+    assert "velocity all create 300" in npt and "write_restart final.restart" in npt
+    assert "npt/final.restart" in equil and "reset_timestep 0" in equil and "velocity" not in equil
     assert "fix eq all nvt temp 300 300 10\n" in equil and "run 100000\n" in equil
     assert "write_restart final.restart" in equil
     # 133.4 A / 4 A slabs -> 34 bins (even)
@@ -176,6 +180,8 @@ def test_conductivity_full_scale_commands(mocked):
     assert "restart 100000 ckpt/run.*.restart" in s          # production checkpoints on block boundaries
     r = mocked["conductivity"]["results"]
     assert r["n_slabs"] == 34 and r["area_m2"] == pytest.approx((L_BOX * 1e-10) ** 2)
+    assert r["npt"]["enabled"] and r["npt"]["steps"] == 100000 and r["npt"]["pressure_target_Pa"] == 101325.0
+    assert r["kappa_blocks_used"] == 7 and r["kappa_sem"] is not None
 
 
 def test_expansion_full_scale_commands(mocked):

@@ -94,18 +94,46 @@ def test_dilute_gas_expansion_follows_equation_of_state(tmp_path):
 
 def test_lj_liquid_muller_plathe_conductivity(tmp_path):
     """Muller-Plathe rNEMD on the LJ liquid at rho* = 0.6, T* = 1.35, rc = 2.5 (the state of LAMMPS
-    examples/KAPPA, whose methods give kappa* ~ 3.3). A 30k-step run has a statistical error of
+    examples/KAPPA, whose methods give kappa* ~ 3.3), after the paper's NPT equilibration
+    (here at the melted liquid's own pressure, ~37 MPa, so the state stays at rho* ~ 0.6; at
+    1 atm this supercritical liquid would boil). A 30k-step run has a statistical error of
     ~8-10%; tolerance 25% (a missing factor 2 in the area, a wrong unit or the wrong gradient
-    would all fail it)."""
-    run_stage("equilibrate", LJ / "liquid_equilibrate.yaml", tmp_path / "eq")
-    s = run_stage("conductivity", LJ / "liquid_conductivity.yaml", tmp_path / "k", f"input={tmp_path / 'eq'}")
-    k = s["results"]["kappa"] / KAPPA_UNIT
+    would all fail it). The block uncertainty: the standard error of the 7 per-block kappa
+    (measured 7% of kappa), which must agree with the ratio-of-means estimate (time-averaged
+    profile, whole exchanged energy) within 3 standard errors."""
+    eq = run_stage("equilibrate", LJ / "liquid_equilibrate.yaml", tmp_path / "eq")
+    p0 = eq["results"]["pressure_mean"]
+    s = run_stage("conductivity", LJ / "liquid_conductivity.yaml", tmp_path / "k", f"input={tmp_path / 'eq'}",
+                  "npt.enabled=true", f"npt.pressure_Pa={p0:.6g}", "npt.steps=3000", "npt.pdamp_s=2e-12")
+    r = s["results"]
+    k = r["kappa"] / KAPPA_UNIT
     assert k == pytest.approx(3.3, rel=0.25), f"kappa* = {k:.3f}"
-    # linear response: the two halves of the profile give the same |gradient|
+    # the NPT segment ran: the box moved and the pressure sits at its target (within 5 standard
+    # errors of the 5 block means of its second half, plus 2%)
+    npt = r["npt"]
+    assert npt["enabled"] and npt["steps"] == 3000
+    assert abs(npt["volume_change_fraction"]) > 1e-3
+    assert abs(npt["pressure_mean_Pa"] - p0) < 5 * npt["pressure_sem_Pa"] + 0.02 * abs(p0)
+    assert npt["temperature_mean_K"] == pytest.approx(161.73, rel=0.02)
+    assert "fix npt all npt temp 161.73 161.73" in (tmp_path / "k" / "work" / "npt" / "run.p0.in").read_text()
+    # the exchange ran in the NPT's final box
+    assert r["lz_m"] * r["area_m2"] == pytest.approx(npt["volume_final_m3"], rel=1e-6)
+    # block uncertainty: reported, the standard error of the blocks, sensible in size
+    n = r["kappa_blocks_used"]
+    assert n == 7 and len(r["kappa_blocks"]) == n
+    assert r["kappa_sem"] == pytest.approx(np.std(r["kappa_blocks"], ddof=1) / np.sqrt(n), rel=1e-9)
+    assert 0.01 < r["kappa_sem"] / r["kappa"] < 0.15
+    assert abs(r["kappa_mean_profile"] - r["kappa"]) < 3 * r["kappa_sem"]
+    # slab temperature difference and the fit region (20 slabs, 1 bin excluded beside each slab)
+    assert r["slab_temperature_difference"] > 10.0 and 0 < r["slab_temperature_difference_sem"] < 0.2 * r["slab_temperature_difference"]
+    assert r["hot_slab_temperature"] - r["cold_slab_temperature"] == pytest.approx(r["slab_temperature_difference"], rel=1e-9)
+    fr = r["fit_region"]
+    assert fr["bins_first_half"] == [2, 8] and fr["bins_second_half"] == [12, 18]
+    assert fr["r2_first_half"] > 0.95 and fr["r2_second_half"] > 0.95
     with h5py.File(tmp_path / "k" / "data.h5") as h5:
         T = h5["/profile/temperature"][:]
-    n = len(T)
-    assert T[n // 2] - T[0] > 10.0
+        assert h5["/blocks/kappa"].attrs["unit"] == "W/(m K)" and len(h5["/blocks/kappa"]) == n
+    assert T[len(T) // 2] - T[0] > 10.0
 
 
 def test_equilibrate_resumes_inside_a_segment(tmp_path):
