@@ -81,3 +81,7 @@ class FitConfig(StrictModel):
     expansion: ExpansionFit = Field(default_factory=ExpansionFit)
     specific_heat: SpecificHeat = Field(default_factory=SpecificHeat)
     plots: bool = Field(True, description="write plots/*.png")
+    allow_mixed_provenance: bool = Field(
+        False, description="accept MD inputs that do not all descend from the equilibrate input's final.data "
+                           "(sha256 recorded in each stage's summary inputs); the card is then flagged "
+                           "'mixed_provenance'. Default: refuse them")

@@ -180,6 +180,45 @@ def tensile_mode(inp: StageInput) -> str:
     return mode
 
 
+def _short(h: str | None) -> str:
+    return h[:12] if isinstance(h, str) else "none"
+
+
+def provenance_check(ins: dict[str, StageInput], allow_mixed: bool) -> dict:
+    """Whether every downstream MD input starts from the equilibrate input's state: the sha256 of
+    the ``final.data`` each stage records in its summary ``inputs`` must equal the one the
+    equilibrate artefact records for its own ``final.data``. Mixed inputs raise ArtefactError
+    naming the stages and hashes unless ``allow_mixed`` (then the report says so)."""
+    eq = ins["equilibrate"]
+    files = {f.get("path"): f.get("sha256") for f in eq.summary.get("files", []) if isinstance(f, dict)}
+    ref = files.get("final.data")
+    where = "its summary's files"
+    if ref is None and (eq.summary_path.parent / "final.data").is_file():
+        ref, where = sha256_file(eq.summary_path.parent / "final.data"), "its final.data on disk"
+    stages = {}
+    for s in STAGES:
+        if s == "equilibrate":
+            continue
+        recs = [r for r in ins[s].summary.get("inputs", []) or []
+                if isinstance(r, dict) and str(r.get("path", "")).endswith("final.data")]
+        got = recs[0].get("sha256") if recs else None
+        stages[s] = {"final_data_sha256": got, "path": recs[0].get("path") if recs else None,
+                     "same_state": ref is not None and got == ref}
+    ok = ref is not None and all(v["same_state"] for v in stages.values())
+    report = {"equilibrate_final_data_sha256": ref, "equilibrate_hash_from": where, "stages": stages,
+              "consistent": ok, "allowed_mixed": bool(allow_mixed and not ok)}
+    if not ok and not allow_mixed:
+        bad = [f"{s} ({ins[s].summary_path}) started from final.data {_short(v['final_data_sha256'])}"
+               + ("" if v["final_data_sha256"] else " (its summary records no final.data input)")
+               for s, v in stages.items() if not v["same_state"]]
+        head = (f"the MD inputs do not descend from one equilibrated state: the equilibrate input "
+                f"{eq.summary_path} has final.data sha256 {_short(ref)}" if ref else
+                f"the equilibrate input {eq.summary_path} records no final.data sha256")
+        raise ArtefactError(f"{head}, but " + "; ".join(bad) + " (re-run those stages from this equilibrate "
+                            f"output, point inputs.<stage> at matching runs, or set allow_mixed_provenance: true)")
+    return report
+
+
 def _seed_series(inp: StageInput, xname: str, yname: str) -> list[tuple[str, np.ndarray, np.ndarray]]:
     names = sorted({k.split("/")[1] for k in inp.data if k.startswith("seeds/")},
                    key=lambda n: (len(n), n))
@@ -365,6 +404,8 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
     q = t["fit"]
     smoke = any(i.smoke for i in ins.values())
     flags = ["smoke"] if smoke else []
+    if (r.get("provenance_check") or {}).get("consistent") is False:
+        flags.append("mixed_provenance")
     if t["mode"] == "uniaxial_strain":
         flags.append("youngs_modulus_is_C11")
     ec = r.get("elastic_consistency") or {}
@@ -466,7 +507,8 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
                                "fits / sqrt(n_seeds)); density and kappa: std from the MD stage; nu, alpha: "
                                "first-order propagation"),
         "provenance": {"generator": "mdsph fit", "config_path": config_path,
-                       "inputs": [ins[s].record() for s in STAGES]},
+                       "inputs": [ins[s].record() for s in STAGES],
+                       "equilibrated_state": r.get("provenance_check")},
         "flags": flags,
     }
     check_card(doc, "card.json")
@@ -531,6 +573,7 @@ def results_summary(r: dict, card: dict) -> dict:
     out["stress_strain"] = {k: card["stress_strain"][k] for k in "abc"}
     out["alpha_temperature"] = r["expansion"]["T_alpha"]
     out["tensile_mode"] = r["tensile"]["mode"]
+    out["provenance_consistent"] = (r.get("provenance_check") or {}).get("consistent")
     out["elastic_consistency"] = card.get("elastic_consistency")
     out["flags"] = card["flags"]
     out["smoke"] = "smoke" in card["flags"]
@@ -540,7 +583,9 @@ def results_summary(r: dict, card: dict) -> dict:
 def run_fit(cfg: FitConfig, resolved: dict, out_dir: Path, config_path: str | None, quiet: bool, *,
             force: bool = False, resume: bool = True) -> dict:
     ins = read_inputs(cfg, config_path)        # all reads first
+    prov = provenance_check(ins, cfg.allow_mixed_provenance)
     r = compute(cfg, ins)                      # all fits, all checks
+    r["provenance_check"] = prov
     card = build_card(cfg, ins, r, config_path)
     out_dir = Path(out_dir)
     files = []

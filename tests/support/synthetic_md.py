@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mdsph.artefacts import atomic_path, write_summary
+from mdsph.artefacts import atomic_path, input_record, write_summary
 
 GPA = 1e9
 ANGSTROM = 1e-10
@@ -71,13 +71,14 @@ def _ds(g, name, data, unit):
     return d
 
 
-def _finish(out: Path, stage: str, syn: Synthetic, results: dict) -> Path:
+def _finish(out: Path, stage: str, syn: Synthetic, results: dict, inputs=(), files=()) -> Path:
     res = {"n_atoms": 3168 if syn.smoke else 202752, "timestep_s": 1e-16, "smoke": syn.smoke,
            "force_field": "synthetic (paper fits + noise)"}
     res.update(results)
     res.update(syn.extra_results.get(stage, {}))
     write_summary(out, schema=f"mdsph.{stage}", config={"synthetic": True, "seed": syn.seed},
-                  config_path=None, inputs=[], results=res, wall_time_s=0.0, files=[out / "data.h5"])
+                  config_path=None, inputs=list(inputs), results=res, wall_time_s=0.0,
+                  files=[out / "data.h5", *files])
     return out
 
 
@@ -110,8 +111,13 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
             _ds(g, ax, np.cbrt(vol), "m")
         _ds(g, "segment", np.minimum(np.arange(n) // 100, 3), "1")
     tail = rho[-int(0.2 * n):]
+    # the equilibrated state every downstream stage records as its input (fit's provenance check)
+    final = dirs["equilibrate"] / "final.data"
+    final.write_text(f"synthetic equilibrated state, seed {syn.seed}\n")
     _finish(dirs["equilibrate"], "equilibrate", syn,
-            {"density_mean": float(tail.mean()), "density_std": float(tail.std(ddof=1)), "mass_kg": mass})
+            {"density_mean": float(tail.mean()), "density_std": float(tail.std(ddof=1)), "mass_kg": mass},
+            files=[final])
+    state = [input_record(dirs["equilibrate"] / "summary.json", "mdsph.equilibrate", 1), input_record(final)]
 
     # tensile -----------------------------------------------------------------------
     eps = np.linspace(0.0, syn.max_strain, syn.tensile_points)
@@ -142,7 +148,7 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
         _ds(g, "strain_lateral", np.mean(laterals, axis=0), "1")
     _finish(dirs["tensile"], "tensile", syn,
             {"n_seeds": syn.n_seeds, "strain_rate_per_s": rate, "max_strain": syn.max_strain,
-             "mode": syn.tensile_mode})
+             "mode": syn.tensile_mode}, inputs=state)
 
     # bulk ----------------------------------------------------------------------------
     ev = np.linspace(0.0, syn.max_volumetric_strain, syn.bulk_points)
@@ -166,7 +172,8 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
         _ds(g, "volumetric_strain", ev, "1")
         _ds(g, "pressure", P.mean(axis=0), "Pa")
         _ds(g, "pressure_std", P.std(axis=0, ddof=1) if syn.n_seeds > 1 else np.zeros_like(ev), "Pa")
-    _finish(dirs["bulk"], "bulk", syn, {"n_seeds": syn.n_seeds, "max_volumetric_strain": syn.max_volumetric_strain})
+    _finish(dirs["bulk"], "bulk", syn, {"n_seeds": syn.n_seeds, "max_volumetric_strain": syn.max_volumetric_strain},
+            inputs=state)
 
     # conductivity ----------------------------------------------------------------------
     lz, nchunk = 5e-9, 20
@@ -186,7 +193,8 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
         _ds(g, "time", te, "s")
         _ds(g, "cumulative_energy", flux * 2 * area * te, "J")
     _finish(dirs["conductivity"], "conductivity", syn,
-            {"kappa": syn.kappa, "kappa_std": syn.kappa_std, "heat_flux": flux, "temperature_gradient": grad})
+            {"kappa": syn.kappa, "kappa_std": syn.kappa_std, "heat_flux": flux, "temperature_gradient": grad},
+            inputs=state)
 
     # expansion -------------------------------------------------------------------------
     tt = np.asarray(syn.temperatures, dtype=float)
@@ -200,7 +208,7 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
         for name in ("length", "length_x", "length_y", "length_z"):
             _ds(g, name, L, "m")
     _finish(dirs["expansion"], "expansion", syn,
-            {"reference_temperature": syn.reference_temperature, "n_points": int(tt.size)})
+            {"reference_temperature": syn.reference_temperature, "n_points": int(tt.size)}, inputs=state)
     return dirs
 
 
