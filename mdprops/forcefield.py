@@ -11,7 +11,7 @@ from typing import Annotated, Literal, Optional, Union
 
 from pydantic import Field, field_validator
 
-from mdsph.config import StrictModel
+from mdsph.config import InputPathField, StrictModel
 from mdsph.errors import ConfigError
 
 from .units import ANGSTROM, AVOGADRO, KCAL_PER_MOL
@@ -19,9 +19,25 @@ from .units import ANGSTROM, AVOGADRO, KCAL_PER_MOL
 ELEMENT_MASS = {"C": 12.011, "H": 1.008, "O": 15.999, "N": 14.007}
 
 
+#: the ReaxFF parameter file used when ``force_field.file`` is not given
+DEFAULT_REAXFF = "ffield.reax.lg"
+
+
+def shipped_reaxff_files() -> list[str]:
+    """Names of the ReaxFF parameter files shipped in the lammps wheel's potentials folder."""
+    from .lammps_env import potentials_dir
+
+    d = potentials_dir()
+    return sorted(p.name for p in d.glob("ffield.reax*")) if d.is_dir() else []
+
+
 class ReaxFF(StrictModel):
     kind: Literal["reaxff"] = "reaxff"
-    file: Optional[str] = Field(None, description="ReaxFF parameter file; default ffield.reax.lg shipped with the lammps wheel (C/H/O/N with low-gradient dispersion)")
+    file: Optional[str] = InputPathField(
+        None, bare_names=True,
+        description="ReaxFF parameter file: a file name shipped with the lammps wheel (ffield.reax.lg: C/H/O/N with "
+                    "low-gradient dispersion, the default when null; ffield.reax.rdx, ffield.reax.budzien, ...) or "
+                    "your own file (e.g. a Kapton/polyimide set), recorded with its sha256 in every stage's inputs")
     elements: list[str] = Field(["C", "H", "O", "N"], description="element of each atom type, in type order")
     lgvdw: Optional[bool] = Field(None, description="low-gradient dispersion (needed by ffield.reax.lg); default: on when the file name contains '.lg'")
     qeq_cutoff_m: float = Field(10e-10, gt=0, description="QEq cutoff")
@@ -43,11 +59,33 @@ class ReaxFF(StrictModel):
         return v
 
     def path(self) -> Path:
-        if self.file is None:
-            from .lammps_env import potentials_dir
+        """The parameter file: a path (resolved by the config's path rule), or a bare name of a
+        file shipped in the wheel's potentials folder (null: ffield.reax.lg)."""
+        from .lammps_env import potentials_dir
 
-            return potentials_dir() / "ffield.reax.lg"
-        return Path(self.file)
+        if self.file is None:
+            return potentials_dir() / DEFAULT_REAXFF
+        p = Path(self.file)
+        if p.name == self.file and not p.exists():
+            return potentials_dir() / self.file
+        return p
+
+    def source(self) -> str:
+        """'shipped' (a file of the lammps wheel) or 'user'."""
+        from .lammps_env import potentials_dir
+
+        try:
+            return "shipped" if self.path().resolve().parent == potentials_dir().resolve() else "user"
+        except OSError:
+            return "user"
+
+    def record(self) -> dict:
+        """What the summaries record about the parameter file (the stages downstream of
+        equilibrate use this path and check the sha256)."""
+        from mdsph.artefacts import sha256_file
+
+        path = self.path()
+        return {"name": path.name, "path": str(path.resolve()), "sha256": sha256_file(path), "source": self.source()}
 
     def describe(self) -> str:
         return f"ReaxFF {self.path().name}"
@@ -91,7 +129,9 @@ def setup_commands(ff: ReaxFF | LennardJones) -> list[str]:
     if isinstance(ff, ReaxFF):
         path = ff.path()
         if not path.is_file():
-            raise ConfigError(f"force_field.file: {path} not found (ReaxFF parameter file)")
+            shipped = ", ".join(shipped_reaxff_files()) or "none found"
+            raise ConfigError(f"force_field.file: {ff.file!r} -> {path} not found (ReaxFF parameter file: a path "
+                              f"relative to the config file, or one of the wheel's files: {shipped})")
         lg = ff.lgvdw if ff.lgvdw is not None else ".lg" in path.name
         return [
             # safezone/mincap above LAMMPS's 1.2/50: a 396-atom unit compressed at 30 katm ran out of

@@ -297,14 +297,19 @@ def load_config(path: Path | str, model: type[BaseModel], overrides: list[str] |
 INPUT_PATH = {"path_rule": "relative to the config file"}
 
 
-def InputPathField(default: Any = ..., *, description: str = "", **kw) -> Any:
+def InputPathField(default: Any = ..., *, description: str = "", bare_names: bool = False, **kw) -> Any:
     """A config field holding an input path (card, run directory, data file, base config).
 
     The one path rule of every stage: a relative path written in a config file is relative to
     that file's directory; one given on the command line (``--set key=path``) is relative to
-    the working directory, like any shell argument. Absolute paths are kept."""
-    return Field(default, description=(description + " (relative to the config file)").strip(),
-                 json_schema_extra=INPUT_PATH, **kw)
+    the working directory, like any shell argument. Absolute paths are kept.
+
+    ``bare_names``: a value without a directory part that names no file there is kept as
+    written, for the model to look up among files it ships (the ReaxFF parameter files of the
+    lammps wheel: ``force_field.file: ffield.reax.lg``)."""
+    extra = dict(INPUT_PATH, bare_names=True) if bare_names else INPUT_PATH
+    rule = " (relative to the config file" + ("; a bare name not found there: a shipped file)" if bare_names else ")")
+    return Field(default, description=(description + rule).strip(), json_schema_extra=extra, **kw)
 
 
 def resolve_input_path(value: Path | str, config_path: Path | str | None, *, from_command_line: bool = False,
@@ -342,6 +347,8 @@ def resolve_input_paths(cfg: BaseModel, config_path: Path | str | None, override
                 if isinstance(extra, dict) and extra.get("path_rule") and isinstance(value, (str, Path)):
                     cmd = any(key == k or key.startswith(k + ".") for k in keys)
                     new = resolve_input_path(value, config_path, from_command_line=cmd, key=key)
+                    if extra.get("bare_names") and not new.exists() and Path(value).name == str(value):
+                        continue            # a bare name of a shipped file: the model resolves it
                     object.__setattr__(node, name, new if isinstance(value, Path) else str(new))
                 else:
                     walk(value, key + ".")

@@ -47,8 +47,19 @@ class EquilibratedState:
         if not isinstance(ff_cfg, dict) or "kind" not in ff_cfg:
             raise ArtefactError(f"{root / 'summary.json'}: no force_field in its config")
         model = ReaxFF if ff_cfg["kind"] == "reaxff" else LennardJones
-        self.force_field = validate(model, ff_cfg, f"{root / 'summary.json'} (config.force_field)")
         res = doc.get("results", {})
+        rec = res.get("force_field_file")
+        if model is ReaxFF and isinstance(rec, dict) and rec.get("path"):
+            # the parameter file equilibrate used (its config holds the path as written, relative
+            # to that config file): the same file, unchanged, for every downstream stage
+            ff_cfg = dict(ff_cfg, file=rec["path"])
+            if not Path(rec["path"]).is_file():
+                raise ArtefactError(f"{rec['path']}: the ReaxFF parameter file of the equilibrate artefact {root} "
+                                    f"is missing")
+            if rec.get("sha256") and sha256_file(rec["path"]) != rec["sha256"]:
+                raise ArtefactError(f"{rec['path']}: the ReaxFF parameter file changed since the equilibrate run "
+                                    f"{root} used it (sha256 mismatch); restore it or re-run equilibrate")
+        self.force_field = validate(model, ff_cfg, f"{root / 'summary.json'} (config.force_field)")
         self.n_atoms = int(res.get("n_atoms", 0))
         self.mass_kg = float(res.get("mass_kg", float("nan")))
         self.smoke = bool(res.get("smoke", False))
@@ -59,8 +70,11 @@ class EquilibratedState:
         return f"# mdsph: from {self.data} sha256 {self.sha256}\n"
 
     def inputs(self) -> list[dict]:
-        return [input_record(self.dir / "summary.json", "mdsph.equilibrate", SCHEMA_VERSIONS["mdsph.equilibrate"]),
+        recs = [input_record(self.dir / "summary.json", "mdsph.equilibrate", SCHEMA_VERSIONS["mdsph.equilibrate"]),
                 input_record(self.data)]
+        if isinstance(self.force_field, ReaxFF):
+            recs.append(dict(input_record(self.force_field.path()), schema="reaxff.parameter_file"))
+        return recs
 
 
 def reset_work(out_dir: Path, force: bool) -> Path:

@@ -306,6 +306,7 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
         "structure": sinfo, "threads": threads,
         "final_structure_check": structure_check(out_dir / "final.data"),
         "chemistry_check": chem,
+        "force_field_file": ff.record() if isinstance(ff, ReaxFF) else None,
         "md_katom_steps_per_s": (n_atoms * steps_run / md_wall / 1e3) if md_wall > 0 else None,
     }
     files = [out_dir / "data.h5", out_dir / "final.data", out_dir / "final.restart", plot]
