@@ -1,10 +1,13 @@
 """``conductivity`` stage: Muller-Plathe reverse NEMD (``fix thermal/conductivity``) along z.
 
-Kinetic energy is swapped between the bottom (cold) slab and the middle (hot) slab every
+Phases (each a chained run): NPT at temperature_K / ``npt.pressure_Pa`` (the paper's
+"equilibrated at 300 K and 1 atm"; on by default except in smoke configs), NVT at the NPT's
+final box, then NVE with the exchange. Kinetic energy is swapped between the bottom (cold) slab and the middle (hot) slab every
 ``exchange_every`` steps; the z temperature profile is averaged in blocks. For each block
 kappa = [dQ / (2 A dt)] / |dT/dz| (paper Eq. TC, factor 2 for the two periodic paths); the
-gradient is fitted on both halves between the slabs. kappa, kappa_std: mean and standard
-deviation over the blocks after discarding the first ``discard_fraction``.
+gradient is fitted on both halves between the slabs. kappa, kappa_std, kappa_sem: mean,
+standard deviation and standard error over the blocks after discarding the first
+``discard_fraction``.
 """
 from __future__ import annotations
 
