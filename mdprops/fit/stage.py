@@ -499,7 +499,8 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
                                              "intercept": float(x["linear"].coef[1]), "unit": {"slope": "m/K",
                                                                                               "intercept": "m"}}},
         "elastic_consistency": r.get("elastic_consistency"),
-        "fit_residuals": {"stress_strain": _resid(q, "Pa"), "stress_strain_linear": _resid(t["linear"], "Pa"),
+        "fit_residuals": {**({"lateral_strain": _resid(t["nu_fit"], "1")} if t.get("nu_fit") is not None else {}),
+                          "stress_strain": _resid(q, "Pa"), "stress_strain_linear": _resid(t["linear"], "Pa"),
                           "bulk": _resid(b["fit"], "Pa"), "thermal_expansion": _resid(lq, "m"),
                           "thermal_expansion_linear": _resid(x["linear"], "m")},
         "uncertainty_method": ("fit standard errors are OLS s^2 (X^T X)^-1; for tensile and bulk the quoted "
@@ -550,6 +551,16 @@ def write_data(path: Path, r: dict, ins: dict[str, StageInput]) -> None:
                 sg = g.create_group("seed_fits")
                 ds(sg, "coefficients", np.stack([f.coef for f in t["seed_fits"]]), "Pa")
                 sg.attrs["seeds"] = [str(n) for n, *_ in t["seeds"]]
+            if r["tensile"].get("nu_fit") is not None:        # uniaxial stress: nu from the lateral strain
+                t = r["tensile"]
+                g = h5["tensile"]
+                xall = ins["tensile"].data["average/strain"]
+                lat = ins["tensile"].data["average/strain_lateral"]
+                ds(g, "strain_lateral", lat, "1")
+                ds(g, "strain_lateral_fit", t["nu_fit"](xall), "1")
+                g.attrs["lateral_coefficients"] = t["nu_fit"].coef
+                g.attrs["lateral_stderr"] = t["nu_fit"].stderr
+                g.attrs["poisson_ratio"] = r["bulk"]["nu"]
             g = h5.create_group("expansion")
             x = r["expansion"]
             ds(g, "temperature", x["fit"].x, "K")

@@ -92,3 +92,21 @@ def test_isotropic_relations_round_trip():
     assert iso["poisson_ratio"] == pytest.approx(nu, rel=1e-9)
     assert F.youngs_from_bulk_and_poisson(K, nu)[0] == pytest.approx(E, rel=1e-9)
     assert iso["youngs_modulus_uncertainty"] > 0
+
+
+def test_uniaxial_stress_card_and_data_through_the_cli(tmp_path):
+    import h5py
+
+    from fit_helpers import card, run_mdsph
+
+    _, cfg = make_inputs(tmp_path, Synthetic(seed=15, tensile_mode="uniaxial_stress", smoke=False))
+    r = run_mdsph("fit", cfg, "--out", tmp_path / "out", "--quiet")
+    assert r.returncode == 0, r.stderr + r.stdout
+    c = card(tmp_path / "out")
+    assert c["fit_residuals"]["lateral_strain"]["n_points"] == 101
+    with h5py.File(tmp_path / "out" / "data.h5") as h5:
+        assert h5["tensile/strain_lateral"].attrs["unit"] == "1"
+        assert h5["tensile"].attrs["poisson_ratio"] == pytest.approx(c["properties"]["poisson_ratio"]["value"])
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert s["results"]["tensile_mode"] == "uniaxial_stress"
+    assert s["results"]["elastic_consistency"]["relation"] == "E = 3K(1 - 2 nu)"
