@@ -223,21 +223,23 @@ def test_conductivity_npt_phase_chains_and_hands_over(tmp_path):
     """The NPT phase of conductivity is a chained run like the others: under a 1 s budget per
     submission it stops at a thermo step, writes a restart and continues with ``run N upto``
     (the Nose-Hoover barostat state travels in the restart); the NVT phase starts from its
-    ``final.restart`` at step 0, without new velocities. LJ liquid (2,304 atoms)."""
-    run_stage("equilibrate", LJ / "liquid_equilibrate.yaml", tmp_path / "eq", "segments.0.steps=500")
-    sets = [f"input={tmp_path / 'eq'}", "npt.enabled=true", "npt.steps=3000", "npt.pressure_Pa=3.7e7",
-            "npt.pdamp_s=2e-12", "equilibration_steps=200", "production_steps=2400", "block_steps=1200",
+    ``final.restart`` at step 0, without new velocities. LJ liquid (512 atoms: the production,
+    which may only stop on block boundaries, must reach one within the budget)."""
+    run_stage("equilibrate", LJ / "liquid_equilibrate.yaml", tmp_path / "eq", "segments.0.steps=500",
+              "structure.cells=[4, 4, 8]")
+    sets = [f"input={tmp_path / 'eq'}", "npt.enabled=true", "npt.steps=10000", "npt.pressure_Pa=3.7e7",
+            "npt.pdamp_s=2e-12", "equilibration_steps=240", "production_steps=1200", "block_steps=600",
             "discard_fraction=0.0", "run.restart_every=600", "run.chain.wall_s=1"]
     s = run_stage("conductivity", LJ / "liquid_conductivity.yaml", tmp_path / "k", *sets)
     work = tmp_path / "k" / "work"
     chain = json.loads((work / "npt" / "chain.json").read_text())
-    assert chain[0]["start"] == 0
+    assert chain[0]["start"] == 0 and len(chain) >= 2           # 5e6 atom-steps (~4 s at 1.3 Matom-step/s): several 1 s parts
     for c in chain[1:]:              # every later part continues the NPT run from its restart
         text = (work / "npt" / f"run.p{c['part']}.in").read_text()
-        assert f"read_restart ckpt/run.{c['start']}.restart" in text and "run 3000 upto start 0 stop 3000" in text
+        assert f"read_restart ckpt/run.{c['start']}.restart" in text and "run 10000 upto start 0 stop 10000" in text
         assert "velocity" not in text and "fix npt all npt" in text
     eq_in = (work / "equil" / "run.p0.in").read_text()
     assert f"read_restart {(work / 'npt' / 'final.restart').resolve()}" in eq_in
     assert "reset_timestep 0" in eq_in and "velocity" not in eq_in
     npt = s["results"]["npt"]
-    assert npt["enabled"] and npt["steps"] == 3000 and s["results"]["kappa_blocks_used"] == 2
+    assert npt["enabled"] and npt["steps"] == 10000 and s["results"]["kappa_blocks_used"] == 2
