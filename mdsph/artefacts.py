@@ -37,9 +37,9 @@ os.umask(_UMASK)
 SCHEMA_VERSIONS: dict[str, int] = {
     "mdsph.simulate": 2,     # 2: particles.h5 step = integration step, units, static fields as datasets
     "mdsph.equilibrate": 1,
-    "mdsph.tensile": 1,
+    "mdsph.tensile": 2,      # 2: results.mode (uniaxial_strain | uniaxial_stress), lateral strains/stresses
     "mdsph.bulk": 1,
-    "mdsph.conductivity": 1,
+    "mdsph.conductivity": 2,  # 2: NPT segment (results.npt), kappa_sem of the blocks, fit_region, /blocks
     "mdsph.expansion": 1,
     "mdsph.fit": 1,
     "mdsph.material_card": 1,

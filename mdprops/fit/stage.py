@@ -158,7 +158,65 @@ def read_inputs(cfg: FitConfig, config_path: str | None) -> dict[str, StageInput
     for s in ("tensile", "bulk"):
         if not any(k.startswith("seeds/") for k in ins[s].data):
             raise ArtefactError(f"{ins[s].data_path}: no /seeds/seed_<k> datasets")
+    if tensile_mode(ins["tensile"]) == "uniaxial_stress":
+        _read_h5(ins["tensile"], {"average/strain": "1", "average/strain_lateral": "1"})
     return ins
+
+
+#: the tension protocols (tensile artefact ``results.mode``); schema version 1 knew only the first
+TENSILE_MODES = ("uniaxial_strain", "uniaxial_stress")
+
+
+def tensile_mode(inp: StageInput) -> str:
+    """The tension protocol of a tensile artefact: ``results.mode`` (schema version >= 2); a
+    version-1 artefact is the paper's uniaxial strain (y, z held), the only mode it had."""
+    version = inp.summary.get("schema_version")
+    mode = (inp.summary.get("results") or {}).get("mode")
+    if mode is None and version == 1:
+        return "uniaxial_strain"
+    if mode not in TENSILE_MODES:
+        raise ArtefactError(f"{inp.summary_path}: results.mode {mode!r} is not one of {', '.join(TENSILE_MODES)} "
+                            f"(tensile schema version {version})")
+    return mode
+
+
+def _short(h: str | None) -> str:
+    return h[:12] if isinstance(h, str) else "none"
+
+
+def provenance_check(ins: dict[str, StageInput], allow_mixed: bool) -> dict:
+    """Whether every downstream MD input starts from the equilibrate input's state: the sha256 of
+    the ``final.data`` each stage records in its summary ``inputs`` must equal the one the
+    equilibrate artefact records for its own ``final.data``. Mixed inputs raise ArtefactError
+    naming the stages and hashes unless ``allow_mixed`` (then the report says so)."""
+    eq = ins["equilibrate"]
+    files = {f.get("path"): f.get("sha256") for f in eq.summary.get("files", []) if isinstance(f, dict)}
+    ref = files.get("final.data")
+    where = "its summary's files"
+    if ref is None and (eq.summary_path.parent / "final.data").is_file():
+        ref, where = sha256_file(eq.summary_path.parent / "final.data"), "its final.data on disk"
+    stages = {}
+    for s in STAGES:
+        if s == "equilibrate":
+            continue
+        recs = [r for r in ins[s].summary.get("inputs", []) or []
+                if isinstance(r, dict) and str(r.get("path", "")).endswith("final.data")]
+        got = recs[0].get("sha256") if recs else None
+        stages[s] = {"final_data_sha256": got, "path": recs[0].get("path") if recs else None,
+                     "same_state": ref is not None and got == ref}
+    ok = ref is not None and all(v["same_state"] for v in stages.values())
+    report = {"equilibrate_final_data_sha256": ref, "equilibrate_hash_from": where, "stages": stages,
+              "consistent": ok, "allowed_mixed": bool(allow_mixed and not ok)}
+    if not ok and not allow_mixed:
+        bad = [f"{s} ({ins[s].summary_path}) started from final.data {_short(v['final_data_sha256'])}"
+               + ("" if v["final_data_sha256"] else " (its summary records no final.data input)")
+               for s, v in stages.items() if not v["same_state"]]
+        head = (f"the MD inputs do not descend from one equilibrated state: the equilibrate input "
+                f"{eq.summary_path} has final.data sha256 {_short(ref)}" if ref else
+                f"the equilibrate input {eq.summary_path} records no final.data sha256")
+        raise ArtefactError(f"{head}, but " + "; ".join(bad) + " (re-run those stages from this equilibrate "
+                            f"output, point inputs.<stage> at matching runs, or set allow_mixed_provenance: true)")
+    return report
 
 
 def _seed_series(inp: StageInput, xname: str, yname: str) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -221,7 +279,7 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
     elif E0 <= 0:
         raise FitError(f"{te.data_path}: the fitted modulus E0 = b = {E0:.4g} Pa is not positive "
                        f"(sigma = a eps^2 + b eps + c; the tensile data do not stiffen under tension)")
-    out["tensile"] = {"fit": q, "linear": lin, "mask": qmask, "seed_fits": seed_fits, "seed_names": [n for n, *_ in seeds],
+    out["tensile"] = {"mode": tensile_mode(te), "fit": q, "linear": lin, "mask": qmask, "seed_fits": seed_fits, "seed_names": [n for n, *_ in seeds],
                       "seeds": seeds, "spread": spread, "uncertainty": unc, "E0": E0, "E0_unc": sE0}
     # bulk -------------------------------------------------------------------
     bu = ins["bulk"]
@@ -239,25 +297,67 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
     elif K <= 0:
         raise FitError(f"{bu.data_path}: the fitted bulk modulus K = {K:.4g} Pa is not positive "
                        f"(slope of p_r = -pressure against dV/V)")
-    nu, snu = F.poisson_ratio(E0, K, sE0, sK) if K != 0 else (float("nan"), float("nan"))
+    mode = out["tensile"]["mode"]
+    consistency: dict = {"tensile_mode": mode}
+    if mode == "uniaxial_stress":
+        # nu directly: minus the slope of the lateral strain (eps_yy + eps_zz)/2 against eps_xx
+        lat = te.data["average/strain_lateral"]
+        nf, _ = _fit(eps, lat, 1, tw, tmin, f"{te.data_path}: average lateral strain(eps) linear fit", "tensile")
+        nseed = []
+        for n, x, _y in seeds:
+            try:
+                ly = 0.5 * (te.data[f"seeds/{n}/strain_yy"] + te.data[f"seeds/{n}/strain_zz"])
+            except KeyError:
+                raise ArtefactError(f"{te.data_path}: seeds/{n} lacks strain_yy/strain_zz (uniaxial_stress "
+                                    f"layout, tensile schema version 2)") from None
+            nseed.append(_fit(x, ly, 1, tw, tmin, f"{te.data_path}: seeds/{n} lateral strain fit", "tensile")[0])
+        nspread = F.seed_spread(nseed)
+        nunc = F.combined_uncertainty(nf.stderr, nspread, len(nseed))
+        nu, snu = -float(nf.coef[0]), float(nunc[0])
+        out["tensile"].update({"nu_fit": nf, "nu_seed_fits": nseed, "nu_spread": nspread})
+        nu_what = "-d eps_lateral/d eps_xx of the uniaxial-stress run"
+        if K > 0:
+            e_k, se_k = F.youngs_from_bulk_and_poisson(K, nu, sK, snu)
+            sig = float(np.hypot(sE0, se_k))
+            consistency.update({
+                "relation": "E = 3K(1 - 2 nu)", "youngs_modulus": E0, "youngs_modulus_from_K_nu": e_k,
+                "youngs_modulus_from_K_nu_uncertainty": se_k, "relative_difference": (E0 - e_k) / E0 if E0 else None,
+                "z_score": (E0 - e_k) / sig if sig > 0 else None,
+                "consistent_within_2_sigma": bool(abs(E0 - e_k) <= 2 * sig) if sig > 0 else None,
+                "poisson_ratio_from_E_K": F.poisson_ratio(E0, K, sE0, sK)[0]})
+    else:
+        nu, snu = F.poisson_ratio(E0, K, sE0, sK) if K != 0 else (float("nan"), float("nan"))
+        nu_what = "(3K - E0)/(6K) with E0 the uniaxial-strain slope (C11)"
+        if K > 0 and E0 > K:
+            consistency.update({
+                "relation": "uniaxial strain: the slope is C11 = K + 4G/3, not E (paper's protocol)",
+                "C11": E0, "isotropic_from_C11_and_K": F.isotropic_from_c11_and_bulk(E0, K, sE0, sK)})
     if not (-1.0 < nu < 0.5) and (smoke or omitted):
         omitted["poisson_ratio"] = nu
     elif not (-1.0 < nu < 0.5):
-        raise FitError(f"E0 = {E0:.4g} Pa and K = {K:.4g} Pa give a Poisson ratio (3K - E0)/(6K) = {nu:.4g} "
+        raise FitError(f"E0 = {E0:.4g} Pa and K = {K:.4g} Pa: Poisson ratio {nu_what} = {nu:.4g} "
                        f"outside (-1, 0.5): the tensile and bulk fits are inconsistent")
+    out["elastic_consistency"] = consistency
     out["bulk"] = {"fit": bf, "mask": bmask, "seed_fits": bseed_fits, "seeds": bseeds, "spread": bspread,
                    "uncertainty": bunc, "K": K, "K_unc": sK, "nu": nu, "nu_unc": snu}
     # conductivity -----------------------------------------------------------
     co = ins["conductivity"]
     res = co.summary["results"]
+    # schema version >= 2: the standard error of the per-block kappa (kappa_sem) is the
+    # uncertainty of the mean; version 1 had only the block spread kappa_std
+    unc_key = "kappa_sem" if res.get("kappa_sem") is not None else "kappa_std"
     try:
         kappa = float(res["kappa"])
-        kappa_std = float(res.get("kappa_std")) if res.get("kappa_std") is not None else None
+        kappa_std = float(res.get(unc_key)) if res.get(unc_key) is not None else None
     except (TypeError, ValueError):
-        raise ArtefactError(f"{co.summary_path}: results.kappa {res.get('kappa')!r} is not a number") from None
+        raise ArtefactError(f"{co.summary_path}: results.kappa {res.get('kappa')!r} or {unc_key} "
+                            f"{res.get(unc_key)!r} is not a number") from None
     if not np.isfinite(kappa) or kappa <= 0:
         raise FitError(f"{co.summary_path}: conductivity kappa = {kappa!r} W/(m K) is not positive")
-    out["conductivity"] = {"value": kappa, "std": kappa_std}
+    out["conductivity"] = {"value": kappa, "std": kappa_std, "uncertainty_key": unc_key,
+                           "blocks_used": res.get("kappa_blocks_used"),
+                           "slab_temperature_difference": res.get("slab_temperature_difference"),
+                           "npt": (res.get("npt") or {}).get("enabled")}
     # expansion -------------------------------------------------------------
     ex = ins["expansion"]
     e = cfg.expansion
@@ -304,6 +404,13 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
     q = t["fit"]
     smoke = any(i.smoke for i in ins.values())
     flags = ["smoke"] if smoke else []
+    if (r.get("provenance_check") or {}).get("consistent") is False:
+        flags.append("mixed_provenance")
+    if t["mode"] == "uniaxial_strain":
+        flags.append("youngs_modulus_is_C11")
+    ec = r.get("elastic_consistency") or {}
+    if ec.get("consistent_within_2_sigma") is False:
+        flags.append("E_K_nu_inconsistent")
     eps_fit = q.x
     E_range = F.tangent_modulus(q.coef[0], q.coef[1], [eps_fit.min(), eps_fit.max()])
     if np.any(E_range <= 0):
@@ -317,16 +424,33 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
                          f"of the trace ({r['density']['n_tail']} samples)", standard_error=r["density"]["sem"]),
         "specific_heat": _prop("specific_heat", sh.value, sh.uncertainty, f"input: {sh.source}"),
         "conductivity": _prop("conductivity", r["conductivity"]["value"], r["conductivity"]["std"],
-                              "conductivity artefact results.kappa +- kappa_std (Mueller-Plathe rNEMD, paper Eq. with 2A)"),
+                              f"conductivity artefact results.kappa +- {r['conductivity']['uncertainty_key']} "
+                              f"(Mueller-Plathe rNEMD, paper Eq. with 2A; "
+                              + ("standard error of the per-block kappa" if r["conductivity"]["uncertainty_key"]
+                                 == "kappa_sem" else "spread of the per-block kappa")
+                              + f"; NPT before the exchange: {r['conductivity']['npt']})",
+                              blocks_used=r["conductivity"]["blocks_used"],
+                              slab_temperature_difference=r["conductivity"]["slab_temperature_difference"]),
         "youngs_modulus": _prop("youngs_modulus", t["E0"], t["E0_unc"],
-                                "E0 = b of the quadratic fit of the seed-averaged sigma_xx(eps) (eps -> 0 modulus)",
+                                ("E0 = b of the quadratic fit of the seed-averaged sigma_xx(eps) (eps -> 0 modulus) "
+                                 "of the uniaxial-stress run (y, z barostatted): Young's modulus"
+                                 if t["mode"] == "uniaxial_stress" else
+                                 "C11-derived: E0 = b of the quadratic fit of the seed-averaged sigma_xx(eps) of the "
+                                 "paper's uniaxial-strain run (y, z held): the constrained modulus C11, taken as E as "
+                                 "in the paper (see elastic_consistency for the isotropic E from C11 and K)"),
+                                tensile_mode=t["mode"],
                                 fit_stderr=float(q.stderr[1]),
                                 seed_spread=None if t["spread"] is None else float(t["spread"][1])),
         "bulk_modulus": _prop("bulk_modulus", b["K"], b["K_unc"],
                               "slope of the linear fit of p_r = -pressure against dV/V (seed average)",
                               fit_stderr=float(b["fit"].stderr[0]),
                               seed_spread=None if b["spread"] is None else float(b["spread"][0])),
-        "poisson_ratio": _prop("poisson_ratio", b["nu"], b["nu_unc"], "(3K - E0)/(6K), errors propagated"),
+        "poisson_ratio": _prop("poisson_ratio", b["nu"], b["nu_unc"],
+                               ("-d eps_lateral/d eps_xx: minus the slope of the linear fit of the seed-averaged "
+                                "lateral strain (eps_yy + eps_zz)/2 against eps_xx in the tensile window "
+                                "(uniaxial stress); uncertainty as for the moduli"
+                                if t["mode"] == "uniaxial_stress" else
+                                "(3K - E0)/(6K) with the C11-derived E0 (paper), errors propagated")),
         "thermal_expansion": _prop("thermal_expansion", x["alpha"], x["alpha_unc"],
                                    f"alpha(T) = (L(T) - L(T0))/(L(T0)(T - T0)) of the quadratic L(T) fit at "
                                    f"T = {x['T_alpha']:g} K, T0 = {x['T0']:g} K",
@@ -374,7 +498,9 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
                                   "linear": {"slope": float(x["linear"].coef[0]),
                                              "intercept": float(x["linear"].coef[1]), "unit": {"slope": "m/K",
                                                                                               "intercept": "m"}}},
-        "fit_residuals": {"stress_strain": _resid(q, "Pa"), "stress_strain_linear": _resid(t["linear"], "Pa"),
+        "elastic_consistency": r.get("elastic_consistency"),
+        "fit_residuals": {**({"lateral_strain": _resid(t["nu_fit"], "1")} if t.get("nu_fit") is not None else {}),
+                          "stress_strain": _resid(q, "Pa"), "stress_strain_linear": _resid(t["linear"], "Pa"),
                           "bulk": _resid(b["fit"], "Pa"), "thermal_expansion": _resid(lq, "m"),
                           "thermal_expansion_linear": _resid(x["linear"], "m")},
         "uncertainty_method": ("fit standard errors are OLS s^2 (X^T X)^-1; for tensile and bulk the quoted "
@@ -382,7 +508,8 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
                                "fits / sqrt(n_seeds)); density and kappa: std from the MD stage; nu, alpha: "
                                "first-order propagation"),
         "provenance": {"generator": "mdsph fit", "config_path": config_path,
-                       "inputs": [ins[s].record() for s in STAGES]},
+                       "inputs": [ins[s].record() for s in STAGES],
+                       "equilibrated_state": r.get("provenance_check")},
         "flags": flags,
     }
     check_card(doc, "card.json")
@@ -424,6 +551,16 @@ def write_data(path: Path, r: dict, ins: dict[str, StageInput]) -> None:
                 sg = g.create_group("seed_fits")
                 ds(sg, "coefficients", np.stack([f.coef for f in t["seed_fits"]]), "Pa")
                 sg.attrs["seeds"] = [str(n) for n, *_ in t["seeds"]]
+            if r["tensile"].get("nu_fit") is not None:        # uniaxial stress: nu from the lateral strain
+                t = r["tensile"]
+                g = h5["tensile"]
+                xall = ins["tensile"].data["average/strain"]
+                lat = ins["tensile"].data["average/strain_lateral"]
+                ds(g, "strain_lateral", lat, "1")
+                ds(g, "strain_lateral_fit", t["nu_fit"](xall), "1")
+                g.attrs["lateral_coefficients"] = t["nu_fit"].coef
+                g.attrs["lateral_stderr"] = t["nu_fit"].stderr
+                g.attrs["poisson_ratio"] = r["bulk"]["nu"]
             g = h5.create_group("expansion")
             x = r["expansion"]
             ds(g, "temperature", x["fit"].x, "K")
@@ -446,6 +583,9 @@ def results_summary(r: dict, card: dict) -> dict:
     out.update({f"{k}_uncertainty": p[k]["uncertainty"] for k in p})
     out["stress_strain"] = {k: card["stress_strain"][k] for k in "abc"}
     out["alpha_temperature"] = r["expansion"]["T_alpha"]
+    out["tensile_mode"] = r["tensile"]["mode"]
+    out["provenance_consistent"] = (r.get("provenance_check") or {}).get("consistent")
+    out["elastic_consistency"] = card.get("elastic_consistency")
     out["flags"] = card["flags"]
     out["smoke"] = "smoke" in card["flags"]
     return out
@@ -454,7 +594,9 @@ def results_summary(r: dict, card: dict) -> dict:
 def run_fit(cfg: FitConfig, resolved: dict, out_dir: Path, config_path: str | None, quiet: bool, *,
             force: bool = False, resume: bool = True) -> dict:
     ins = read_inputs(cfg, config_path)        # all reads first
+    prov = provenance_check(ins, cfg.allow_mixed_provenance)
     r = compute(cfg, ins)                      # all fits, all checks
+    r["provenance_check"] = prov
     card = build_card(cfg, ins, r, config_path)
     out_dir = Path(out_dir)
     files = []

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mdsph.artefacts import atomic_path, write_summary
+from mdsph.artefacts import atomic_path, input_record, write_summary
 
 GPA = 1e9
 ANGSTROM = 1e-10
@@ -31,6 +31,9 @@ class Synthetic:
     tensile_points: int = 101
     max_strain: float = 0.05
     stress_noise: float = 20e6           # Pa, per seed per point
+    tensile_mode: str = "uniaxial_strain"    # or uniaxial_stress: lateral strains -nu eps written too
+    poisson: float = 0.5 * (1 - 6.39 / (3 * 3.8))   # nu with E = 3K(1 - 2nu) for the paper's E, K: 0.2197
+    lateral_noise: float = 2e-5          # strain, per seed per point
     # bulk: Eq. bmod in Pa (p_r = K eps_v + p0)
     bulk_coef: tuple = (3.8 * GPA, -0.0107 * GPA)
     bulk_points: int = 101
@@ -68,13 +71,14 @@ def _ds(g, name, data, unit):
     return d
 
 
-def _finish(out: Path, stage: str, syn: Synthetic, results: dict) -> Path:
+def _finish(out: Path, stage: str, syn: Synthetic, results: dict, inputs=(), files=()) -> Path:
     res = {"n_atoms": 3168 if syn.smoke else 202752, "timestep_s": 1e-16, "smoke": syn.smoke,
            "force_field": "synthetic (paper fits + noise)"}
     res.update(results)
     res.update(syn.extra_results.get(stage, {}))
     write_summary(out, schema=f"mdsph.{stage}", config={"synthetic": True, "seed": syn.seed},
-                  config_path=None, inputs=[], results=res, wall_time_s=0.0, files=[out / "data.h5"])
+                  config_path=None, inputs=list(inputs), results=res, wall_time_s=0.0,
+                  files=[out / "data.h5", *files])
     return out
 
 
@@ -107,13 +111,18 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
             _ds(g, ax, np.cbrt(vol), "m")
         _ds(g, "segment", np.minimum(np.arange(n) // 100, 3), "1")
     tail = rho[-int(0.2 * n):]
+    # the equilibrated state every downstream stage records as its input (fit's provenance check)
+    final = dirs["equilibrate"] / "final.data"
+    final.write_text(f"synthetic equilibrated state, seed {syn.seed}\n")
     _finish(dirs["equilibrate"], "equilibrate", syn,
-            {"density_mean": float(tail.mean()), "density_std": float(tail.std(ddof=1)), "mass_kg": mass})
+            {"density_mean": float(tail.mean()), "density_std": float(tail.std(ddof=1)), "mass_kg": mass},
+            files=[final])
+    state = [input_record(dirs["equilibrate"] / "summary.json", "mdsph.equilibrate", 1), input_record(final)]
 
     # tensile -----------------------------------------------------------------------
     eps = np.linspace(0.0, syn.max_strain, syn.tensile_points)
     rate = 5e10
-    stresses = []
+    stresses, laterals = [], []
     with atomic_path(dirs["tensile"] / "data.h5") as tmp, h5py.File(tmp, "w") as h5:
         for k in range(syn.n_seeds):
             s = syn.stress(eps) + rng.normal(0, syn.stress_noise, eps.size)
@@ -123,13 +132,23 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
             _ds(g, "strain", eps, "1")
             _ds(g, "stress_xx", s, "Pa")
             _ds(g, "time", eps / rate, "s")
+            lat = []
+            for ax in ("yy", "zz"):
+                e_ax = (-syn.poisson * eps + rng.normal(0, syn.lateral_noise, eps.size)
+                        if syn.tensile_mode == "uniaxial_stress" else np.zeros_like(eps))
+                _ds(g, f"strain_{ax}", e_ax, "1")
+                lat.append(e_ax)
+            laterals.append(0.5 * (lat[0] + lat[1]))
         S = np.stack(stresses)
         g = h5.create_group("average")
+        g.attrs["mode"] = syn.tensile_mode
         _ds(g, "strain", eps, "1")
         _ds(g, "stress_xx", S.mean(axis=0), "Pa")
         _ds(g, "stress_xx_std", S.std(axis=0, ddof=1) if syn.n_seeds > 1 else np.zeros_like(eps), "Pa")
+        _ds(g, "strain_lateral", np.mean(laterals, axis=0), "1")
     _finish(dirs["tensile"], "tensile", syn,
-            {"n_seeds": syn.n_seeds, "strain_rate_per_s": rate, "max_strain": syn.max_strain})
+            {"n_seeds": syn.n_seeds, "strain_rate_per_s": rate, "max_strain": syn.max_strain,
+             "mode": syn.tensile_mode}, inputs=state)
 
     # bulk ----------------------------------------------------------------------------
     ev = np.linspace(0.0, syn.max_volumetric_strain, syn.bulk_points)
@@ -153,7 +172,8 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
         _ds(g, "volumetric_strain", ev, "1")
         _ds(g, "pressure", P.mean(axis=0), "Pa")
         _ds(g, "pressure_std", P.std(axis=0, ddof=1) if syn.n_seeds > 1 else np.zeros_like(ev), "Pa")
-    _finish(dirs["bulk"], "bulk", syn, {"n_seeds": syn.n_seeds, "max_volumetric_strain": syn.max_volumetric_strain})
+    _finish(dirs["bulk"], "bulk", syn, {"n_seeds": syn.n_seeds, "max_volumetric_strain": syn.max_volumetric_strain},
+            inputs=state)
 
     # conductivity ----------------------------------------------------------------------
     lz, nchunk = 5e-9, 20
@@ -173,7 +193,8 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
         _ds(g, "time", te, "s")
         _ds(g, "cumulative_energy", flux * 2 * area * te, "J")
     _finish(dirs["conductivity"], "conductivity", syn,
-            {"kappa": syn.kappa, "kappa_std": syn.kappa_std, "heat_flux": flux, "temperature_gradient": grad})
+            {"kappa": syn.kappa, "kappa_std": syn.kappa_std, "heat_flux": flux, "temperature_gradient": grad},
+            inputs=state)
 
     # expansion -------------------------------------------------------------------------
     tt = np.asarray(syn.temperatures, dtype=float)
@@ -187,7 +208,7 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
         for name in ("length", "length_x", "length_y", "length_z"):
             _ds(g, name, L, "m")
     _finish(dirs["expansion"], "expansion", syn,
-            {"reference_temperature": syn.reference_temperature, "n_points": int(tt.size)})
+            {"reference_temperature": syn.reference_temperature, "n_points": int(tt.size)}, inputs=state)
     return dirs
 
 
