@@ -53,3 +53,84 @@ def set_threads(n: int | None) -> int:
     n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
     numba.set_num_threads(n)
     return n
+
+
+class ThreadGovernor:
+    """Re-decides the numba thread count during a run, so it never spins against other work.
+
+    ``update()`` (called from the drivers' progress callbacks; it does nothing within
+    ``interval_s`` of the last decision) compares the machine's CPU time with this process's
+    over the last interval: other processes' use = busy CPU time of the machine - ours. With
+    more than ``drop_at`` cores' worth of other work among the cores our threads need, the
+    count drops to the cores left free (at least 1): a thread that must share a core with a
+    CPU-bound process makes every parallel region wait for it (and a spinning one steals
+    that core). It rises again when the others use less than ``rise_at`` cores. Changes are
+    counted and the thread-seconds recorded for the summary (``stats()``)."""
+
+    def __init__(self, max_threads: int, interval_s: float = 0.5, drop_at: float = 0.5, rise_at: float = 0.3,
+                 enabled: bool = True):
+        import time
+
+        self.max = max(1, int(max_threads))
+        self.interval = interval_s
+        self.drop_at, self.rise_at = drop_at, rise_at
+        self.enabled = enabled and self.max > 1
+        self.current = self.max
+        self.changes = 0
+        self.thread_seconds = {}
+        self._clock = time.perf_counter
+        self._t0 = self._t_last = self._clock()
+        self._sample = self._read()
+
+    @staticmethod
+    def _read():
+        try:
+            import psutil
+
+            ct = psutil.cpu_times()
+            busy = sum(getattr(ct, k, 0.0) for k in ("user", "nice", "system", "irq", "softirq", "steal"))
+            own = psutil.Process().cpu_times()
+            return busy, own.user + own.system
+        except Exception:  # pragma: no cover - psutil is a dependency
+            return None
+
+    def others_cores(self, now_sample, dt: float) -> float | None:
+        if self._sample is None or now_sample is None or dt <= 0:
+            return None
+        busy = now_sample[0] - self._sample[0]
+        own = now_sample[1] - self._sample[1]
+        return max(0.0, (busy - own) / dt)
+
+    def update(self) -> int:
+        now = self._clock()
+        dt = now - self._t_last
+        if not self.enabled or dt < self.interval:
+            return self.current
+        sample = self._read()
+        others = self.others_cores(sample, dt)
+        self.thread_seconds[self.current] = self.thread_seconds.get(self.current, 0.0) + dt
+        self._t_last, self._sample = now, sample
+        if others is None:
+            return self.current
+        ncpu = os.cpu_count() or 1
+        free = ncpu - others
+        want = self.current
+        if others > self.drop_at + (ncpu - self.max) and self.current > 1:
+            want = max(1, min(self.max, int(free + 0.5)))
+        elif self.current < self.max and others < self.rise_at + (ncpu - self.max):
+            want = min(self.max, max(1, int(free + 0.5)))
+        if want != self.current:
+            import numba
+
+            numba.set_num_threads(want)
+            self.current = want
+            self.changes += 1
+        return self.current
+
+    def stats(self) -> dict:
+        now = self._clock()
+        secs = dict(self.thread_seconds)
+        secs[self.current] = secs.get(self.current, 0.0) + (now - self._t_last)
+        return {"adaptive": self.enabled, "max_threads": self.max, "changes": self.changes,
+                "final_threads": self.current,
+                "seconds_at_thread_count": {str(k): round(v, 3) for k, v in sorted(secs.items())}}

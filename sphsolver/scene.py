@@ -135,6 +135,12 @@ class TimeControl(TimeWindow):
         "crank_nicolson", description="implicit scheme (Crank-Nicolson starts with 4 backward-Euler quarter steps)")
     implicit_steps_per_output: PositiveInt = Field(
         20, description="implicit 'auto': uniform steps per output interval (CN error <= 0.03 K on the paper plate at 20)")
+    mechanics: Literal["auto", "quasi_static", "dynamic"] = Field(
+        "auto", description="mechanical scenes: 'dynamic' explicit leapfrog with inertia; 'quasi_static' static "
+                            "equilibrium of the same discrete momentum balance at every thermal macro-step "
+                            "(numerics.quasi_static); 'auto' quasi-static when the loading time (thermal diffusion "
+                            "time of the smallest mechanical body, L/|v| of prescribed velocities; 0 with an initial "
+                            "velocity) exceeds numerics.quasi_static.auto_ratio wave transit times, else dynamic")
 
 
 class Probe(StrictModel):
@@ -156,6 +162,32 @@ class Probe(StrictModel):
 
 #: smallest support ratio accepted for mechanical scenes (docs/tmc-sph.md)
 MECHANICS_MIN_H_OVER_DX = 1.5
+
+
+class QuasiStatic(StrictModel):
+    """time.mechanics quasi_static: kinetic-damping dynamic relaxation to equilibrium per macro-step."""
+
+    temperature_increment: PositiveFloat = Field(
+        2.0, description="load increment: a new equilibrium once a mechanical particle's temperature moved this much "
+                         "[K] (and at every output); a heat step that moves it more is split into equal temperature "
+                         "sub-increments")
+    residual_tolerance: PositiveFloat = Field(
+        1e-3, description="equilibrium reached when max_i |f_i| h / sigma_ref is below this (f_i: out-of-balance "
+                          "force density at rest, sigma_ref: largest in-plane stress magnitude)")
+    max_relaxation_steps: PositiveInt = Field(20000, description="relaxation steps per macro-step at most")
+    cfl: float = Field(0.3, gt=0.0, le=1.0, description="pseudo-time step of the relaxation: cfl h / c")
+    predictor_steps: int = Field(0, ge=0, description="pseudo-steps driving the extrapolated displacement increment "
+                                                      "before each relaxation (0: relax from rest)")
+    predictor_factor: float = Field(1.0, gt=0.0, le=1.0, description="fraction of the extrapolated increment driven")
+    shock_transits: float = Field(
+        3.0, ge=0.0, description="the step load at t = 0 (held faces, initial temperature away from T0) runs this many "
+                                 "wave transit times of plain explicit dynamics before its relaxation (its overshoot "
+                                 "and plastic flow are dynamic); 0: relax it quasi-statically")
+    check_steps: PositiveInt = Field(25, description="relaxation steps between residual checks")
+    heat_chunk: PositiveInt = Field(1, description="heat sub-steps between macro-step checks")
+    strict: bool = Field(False, description="raise when a macro-step misses the tolerance (else recorded in the summary)")
+    auto_ratio: PositiveFloat = Field(100.0, description="time.mechanics auto: loading time / transit time above which "
+                                                         "the mechanics is quasi-static")
 
 
 class Numerics(StrictModel):
@@ -190,6 +222,7 @@ class Numerics(StrictModel):
         0.01, gt=0.0, description="coupled runs: rebuild the heat operator when particles moved this fraction of dx")
     max_speed_factor: float = Field(1.0, gt=0.0, description="instability watch: stop when |v| exceeds this times the sound speed")
     min_pair_distance: float = Field(0.2, gt=0.0, lt=1.0, description="instability watch: stop when two particles come closer than this times dx")
+    quasi_static: QuasiStatic = Field(default_factory=QuasiStatic, description="time.mechanics quasi_static settings")
 
 
 class Limits(StrictModel):

@@ -28,7 +28,7 @@ from .kernels.heat import explicit_heat_steps_ledger
 from .output import H5MDWriter, ResumeMismatch, VTUSeries
 from .particles import ParticleSet, build_particles
 from .scene import Scene
-from .thermal import build_thermal_operator, check_state, output_schedule, run_implicit
+from .thermal import check_state, output_schedule, run_implicit
 
 
 def derived_fields(ps: ParticleSet, T: np.ndarray) -> dict[str, np.ndarray]:
@@ -209,12 +209,12 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         check_steps(scene, float(scene.time.dt), estimate_particles(scene), "the given", scene_path)
     ps = build_particles(scene, scene_path)
     t_build0 = _time.perf_counter()
-    op = build_thermal_operator(ps, scene.heat_sources, scene.numerics.laplacian)
+    from .operator_cache import thermal_operator_with_limit   # built once per particle set, then cached
+    op, limit, limit_method = thermal_operator_with_limit(ps, scene.heat_sources, scene.numerics.laplacian)
     t_build = _time.perf_counter() - t_build0
     times = output_schedule(scene.time.end, scene.time.outputs)
 
     # --- time step
-    limit, limit_method = op.stability_limit()
     paper_limit = float(np.min(1.5 * ps.rho * ps.c * ps.h ** 2 / ps.k))  # paper Eq. (Thermal_time_integration) as printed
     tc = scene.time
     if tc.integrator == "explicit":

@@ -20,7 +20,7 @@ from .particles import build_particles
 from .scene import Scene
 from .simulate import (SceneRun, _seconds_since_process_start, make_plots, material_inputs,
                        probe_history, reference_errors)
-from .thermal import build_thermal_operator, output_schedule
+from .thermal import output_schedule
 
 VOIGT = {1: [(0, 0), (1, 1), (2, 2)], 2: [(0, 0), (1, 1), (2, 2), (0, 1)],
          3: [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]}
@@ -62,8 +62,8 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     ps = build_particles(scene, scene_path)
     times = output_schedule(scene.time.end, scene.time.outputs)
     # thermal limit from the static operator of the initial configuration
-    op = build_thermal_operator(ps, scene.heat_sources, scene.numerics.laplacian)
-    th_limit, th_method = op.stability_limit()
+    from .operator_cache import thermal_operator_with_limit
+    op, th_limit, th_method = thermal_operator_with_limit(ps, scene.heat_sources, scene.numerics.laplacian)
     g = np.zeros(3)
     if scene.body_force is not None:
         g[:ps.dim] = scene.body_force
@@ -91,17 +91,30 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         run.write_output(k, t, state.x[:, :ps.dim], fields, static,
                          {"energy/kinetic": en["kinetic_J"], "energy/strain": en["strain_J"]})
 
+    from .quasi_static import choose_mechanics
+    mechanics, criterion = choose_mechanics(scene, ps)
+    governor = _threads.ThreadGovernor(threads, enabled=scene.numerics.threads is None)
+
+    def progress(t):
+        bar.update(completed=t)
+        governor.update()
+        signals.check()
+
     t_int0 = _time.perf_counter()
     startup = _seconds_since_process_start()
     ok = interrupted = False
     try:
         with signals.deferred(), \
                 progress_bar(f"simulate {scene.name} (TMC-SPH)", total=float(scene.time.end), quiet=quiet) as bar:
-            stats = run_coupled(runner, st, times, dt_user, scene.numerics.cfl, scene.time.force_dt, on_output,
-                                on_progress=lambda t: (bar.update(completed=t), signals.check()), chunk=scene.numerics.chunk_steps,
-                                where=str(scene_path), resume=run.state,
-                                on_checkpoint=lambda meta, arrays, force: run.checkpoint(meta, arrays, force),
-                                frames_written=len(run.frame_times))
+            if mechanics == "quasi_static":
+                from .quasi_static import run_quasi_static
+                stats = run_quasi_static(runner, st, times, on_output, on_progress=progress,
+                                         frames_written=len(run.frame_times), on_tick=governor.update)
+            else:
+                stats = run_coupled(runner, st, times, dt_user, scene.numerics.cfl, scene.time.force_dt, on_output,
+                                    on_progress=progress, chunk=scene.numerics.chunk_steps, where=str(scene_path), resume=run.state,
+                                    on_checkpoint=lambda meta, arrays, force: run.checkpoint(meta, arrays, force),
+                                    frames_written=len(run.frame_times))
         ok = True
     except (KeyboardInterrupt, SystemError) as exc:
         ki = as_interrupt(exc)
@@ -129,7 +142,10 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         "mechanical_particles": int(np.count_nonzero(ps.mech)),
         "threads": threads,
         "thread_wait_policy": _threads.WAIT_POLICY,
+        "thread_governor": governor.stats(),
         "physics": scene.physics,
+        "mechanics": mechanics,
+        "mechanics_criterion": criterion,
         "plane": plane,
         "laplacian": scene.numerics.laplacian,
         "mass_scaling": ps.mass_scaling,

@@ -1,0 +1,88 @@
+"""A disk cache of the scene's static thermal operator and its forward-Euler stability limit.
+
+Building the conservative operator (per-particle consistency solves) and the ARPACK
+eigenvalue estimate of its stability limit cost seconds on a 25k-particle scene and are the
+same for every run of the same particles: the cache keys them by a SHA-256 of everything the
+operator is built from (positions, supports, held flags, k, rho, c, volumes, cell extents,
+scheme, heat sources, the builder's source files) and stores plain arrays (``.npz``, no
+pickle). Location: ``$MDSPH_CACHE_DIR`` or ``~/.cache/mdsph``; ``MDSPH_CACHE_DIR=off`` disables
+it. A damaged or unreadable entry is rebuilt; a failed write only loses the cache.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+
+SCALARS = ("laplacian", "correction_fallbacks", "source_power", "consistency_residual", "solver_iterations")
+ARRAYS = ("nbr", "cnt", "a", "src", "fixed", "heat_capacity", "volume", "held_rows")
+
+
+def cache_dir() -> Path | None:
+    env = os.environ.get("MDSPH_CACHE_DIR")
+    if env is not None and env.lower() in ("off", "none", "0", ""):
+        return None
+    return Path(env) if env else Path.home() / ".cache" / "mdsph" / "operators"
+
+
+def _code_digest() -> bytes:
+    here = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for name in ("heat_operator.py", "thermal.py", "cells.py", "neighbours.py", "kernels/heat.py", "kernels/lucy.py"):
+        p = here / name
+        if p.exists():
+            h.update(p.read_bytes())
+    return h.digest()
+
+
+def operator_key(ps, sources, laplacian: str) -> str:
+    h = hashlib.sha256(_code_digest())
+    for a in (ps.x, ps.h_p, ps.fixed, ps.k, ps.rho, ps.c, ps.vol, ps.cell_vol, ps.cell_ext):
+        arr = np.ascontiguousarray(a)
+        h.update(str(arr.dtype).encode() + str(arr.shape).encode())
+        h.update(arr.tobytes())
+    h.update(laplacian.encode())
+    h.update(repr([(list(s.position), float(s.power)) for s in sources]).encode())
+    return h.hexdigest()
+
+
+def thermal_operator_with_limit(ps, sources, laplacian: str):
+    """(ThermalOperator, stability limit [s], method) from the cache or built (then stored).
+    The method gains ' (cached)' when read back."""
+    from .thermal import ThermalOperator, build_thermal_operator
+
+    root = cache_dir()
+    key = operator_key(ps, sources, laplacian) if root is not None else None
+    path = root / f"{key}.npz" if root is not None else None
+    if path is not None and path.exists():
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                kw = {k: z[k] for k in ARRAYS if k in z.files}
+                kw["fixed"] = kw["fixed"].astype(bool)
+                kw["laplacian"] = str(z["laplacian"])
+                kw["correction_fallbacks"] = int(z["correction_fallbacks"])
+                kw["source_power"] = float(z["source_power"])
+                kw["consistency_residual"] = float(z["consistency_residual"])
+                kw["solver_iterations"] = int(z["solver_iterations"])
+                limit, method = float(z["limit"]), str(z["method"])
+            known = {f.name for f in fields(ThermalOperator)}
+            op = ThermalOperator(**{k: v for k, v in kw.items() if k in known})
+            return op, limit, f"{method} (cached)"
+        except Exception:  # damaged entry: rebuild
+            pass
+    op = build_thermal_operator(ps, sources, laplacian)
+    limit, method = op.stability_limit()
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+            data = {k: getattr(op, k) for k in ARRAYS if getattr(op, k) is not None}
+            data.update({k: np.asarray(getattr(op, k)) for k in SCALARS})
+            np.savez(tmp, limit=np.asarray(limit), method=np.asarray(method), **data)
+            os.replace(tmp, path)
+        except OSError:
+            pass
+    return op, limit, method

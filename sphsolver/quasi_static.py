@@ -1,0 +1,375 @@
+"""Quasi-static TMC-SPH driver: the heat equation marches explicitly (as in the dynamic
+driver), and at every thermal macro-step the solid is brought to static equilibrium of the
+solver's own discrete momentum balance by kinetic-damping dynamic relaxation
+(``kernels.quasi_static``), on the mechanical particles only.
+
+Macro-steps: heat sub-steps (<= dt_fraction x the thermal limit, each output hit exactly)
+are taken until the temperature of some mechanical particle moved by
+``numerics.quasi_static.temperature_increment`` since the last equilibrium, or an output
+time is reached; then the mechanics relaxes at the new temperatures. Prescribed velocity
+components move their particles by v dt_macro at the start of the macro-step and are held
+during the relaxation. The relaxation stops when the equilibrium residual
+max_i |f_i| h / sigma_ref (f_i: out-of-balance force density at rest, sigma_ref: the largest
+in-plane Cauchy stress magnitude, at least the largest thermal stress 3 K alpha |T - T0|
+times 1e-3) is below ``residual_tolerance``; a macro-step that does not reach it within
+``max_relaxation_steps`` is recorded (and raises when ``strict``).
+
+Why dynamic relaxation and not an assembled Newton solve: docs/speed-accuracy.md.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from mdsph.errors import InstabilityError
+
+from .kernels.heat import explicit_heat_steps
+from .kernels.quasi_static import force_residual, relax_kinetic_damping
+from .kernels.solid import cauchy_stress, scaled_accelerations
+from .kernels.solid_step import work_arrays
+from .neighbours import build_neighbour_slots
+
+
+# ------------------------------------------------------------------ choice of mechanics
+def loading_to_transit_ratio(scene, ps) -> dict:
+    """The ``time.mechanics: auto`` criterion. Loading time: the thermal diffusion time
+    L_min^2 / D of the smallest mechanical body (L_min its smallest box extent, D = k/(rho c)),
+    and L / |v| for a prescribed velocity; an initial velocity is an impact (ratio 0).
+    Transit time: the largest mechanical body extent over the largest adiabatic wave speed
+    of the scene's materials (without inertia scaling: a numerical lever, not physics)."""
+    from .coupled import sound_speed
+
+    mech_bodies = [k for k, b in enumerate(scene.bodies) if "mechanical" in (b.physics or scene.physics)]
+    t_load = math.inf
+    l_max = 0.0
+    for k in mech_bodies:
+        sel = ps.body_id == k
+        if not sel.any():
+            continue
+        ext = ps.x[sel].max(axis=0) - ps.x[sel].min(axis=0) + ps.dx_p[sel].max()
+        l_max = max(l_max, float(ext.max()))
+        D = float(np.max(ps.k[sel] / (ps.rho[sel] * ps.c[sel])))
+        t_load = min(t_load, float(ext.min()) ** 2 / D if D > 0 else math.inf)
+    vmax = 0.0
+    if ps.v_fixed is not None and ps.v_fixed_mask is not None and ps.v_fixed_mask.any():
+        vmax = float(np.max(np.abs(np.where(ps.v_fixed_mask, ps.v_fixed, 0.0))))
+    if vmax > 0:
+        t_load = min(t_load, l_max / vmax)
+    if ps.v_init is not None and np.any(ps.v_init[ps.mech] != 0):
+        t_load = 0.0
+    c = sound_speed(ps, ps.rho, 1.0)
+    cmax = float(c.max()) if c.size else 0.0
+    t_transit = l_max / cmax if cmax > 0 else math.inf
+    ratio = t_load / t_transit if t_transit > 0 else math.inf
+    return {"loading_time_s": t_load, "transit_time_s": t_transit, "ratio": ratio}
+
+
+def choose_mechanics(scene, ps) -> tuple[str, dict]:
+    """'quasi_static' or 'dynamic' for ``time.mechanics``; auto: quasi-static when the
+    loading time exceeds ``numerics.quasi_static.auto_ratio`` (100) transit times."""
+    mode = scene.time.mechanics
+    crit = loading_to_transit_ratio(scene, ps)
+    crit["threshold"] = scene.numerics.quasi_static.auto_ratio
+    if mode == "auto":
+        mode = "quasi_static" if crit["ratio"] > crit["threshold"] else "dynamic"
+        crit["chosen_by"] = "auto"
+    else:
+        crit["chosen_by"] = "config"
+    return mode, crit
+
+
+# ------------------------------------------------------------------ the mechanical sub-problem
+class QuasiStaticSolver:
+    """Owns the compressed mechanical arrays; ``runner`` (coupled.CoupledRunner) provides the
+    material arrays, the heat operator, the checks and the output stresses."""
+
+    def __init__(self, runner, st):
+        ps, nm = runner.ps, runner.numerics
+        self.runner, self.ps, self.nm, self.qs = runner, ps, nm, nm.quasi_static
+        idx = np.flatnonzero(ps.mech)
+        self.idx = idx
+        n = idx.size
+        self.n = n
+        take = lambda a: np.ascontiguousarray(a[idx])  # noqa: E731
+        self.mass, self.rho0, self.K = take(runner.mass), take(runner.rho0), take(runner.K)
+        self.alpha, self.T0, self.E = take(runner.alpha), take(runner.T0), take(runner.E)
+        self.nu, self.mu, self.c_v = take(ps.nu), take(ps.shear), take(ps.c)
+        self.yield_stress, self.model = take(ps.yield_stress), take(ps.model)
+        self.nl_a, self.nl_b = take(ps.nl_a), take(ps.nl_b)
+        self.te_coef = take(runner.te_coef)
+        self.mech = np.ones(n, dtype=bool)
+        self.fixed_mask = take(runner.v_fixed_mask)
+        self.v_target = take(runner.v_fixed)          # prescribed velocities: displacement rate
+        self.fixed_zero = np.zeros((n, 3))             # held during a relaxation
+        self.any_fixed = bool(self.fixed_mask.any())
+        self.P, self.Q = work_arrays(n, ps.dim)
+        self.acc = np.zeros((n, 3))
+        self.drho = np.zeros(n)
+        self.L = np.zeros((n, 3, 3))
+        self.te_sum = np.zeros(n)
+        self.p = np.zeros(n)
+        self.sigma = np.zeros((n, 3, 3))
+        self.sigma_th = np.zeros(n)
+        self.cs = np.zeros(n)
+        self.res = np.zeros(n)
+        self.all_fixed = np.ones((n, 3), dtype=bool)
+        self.last_dx, self.last_dt_macro = None, 0.0
+        self.zero_v = np.zeros((n, 3))
+        self.skin = nm.skin * ps.h
+        self.gather(st)
+        self.rebuild()
+        # pseudo-time step of the relaxation: the CFL step of the (inertia-scaled) solid
+        from .coupled import sound_speed
+        c = sound_speed(ps, st.rho, nm.inertia_scaling)[idx]
+        self.cs_max = float(c.max()) if n else 0.0
+        self.dt = self.qs.cfl * ps.h / self.cs_max if n else 1.0
+        self.l_max = float(np.max(np.ptp(self.x[:, :ps.dim], axis=0))) + ps.dx if n else 0.0
+        self.relaxations = []
+        self.total_steps = 0
+        self.tick = None          # called between relaxation chunks (thread governor)
+
+    def gather(self, st):
+        i = self.idx
+        self.x = np.ascontiguousarray(st.x[i])
+        self.v = np.zeros((self.n, 3))
+        self.rho = np.ascontiguousarray(st.rho[i])
+        self.S = np.ascontiguousarray(st.S[i])
+        self.strain = np.ascontiguousarray(st.strain[i])
+        self.T = np.ascontiguousarray(st.T[i])
+        self.plastic = np.ascontiguousarray(st.plastic[i])
+        self.eps_p = np.ascontiguousarray(st.eps_p[i])
+
+    def scatter(self, st, T_before, dt_macro, x_before):
+        i = self.idx
+        st.x[i] = self.x
+        st.rho[i] = self.rho
+        st.S[i] = self.S
+        st.strain[i] = self.strain
+        st.T[i] += self.T - T_before                 # thermoelastic change of the relaxation
+        st.plastic[i] = self.plastic
+        st.eps_p[i] = self.eps_p
+        st.v[i] = (self.x - x_before) / dt_macro if dt_macro > 0 else 0.0   # quasi-static velocity
+
+    def rebuild(self):
+        ps = self.ps
+        self.nbr, self.cnt = build_neighbour_slots(self.x[:, :ps.dim], ps.h + self.skin)
+        self.x_build = self.x.copy()
+
+    # ------------------------------------------------------------ residual
+    def residual(self) -> tuple[float, dict]:
+        """Equilibrium residual at rest: max_i |f_i| h / sigma_ref, and the force balance
+        (sum of free forces, sum of reactions on prescribed components)."""
+        ps, nm = self.ps, self.nm
+        cauchy_stress(self.S, self.rho, self.rho0, self.K, self.alpha, self.T, self.T0, self.mech, self.p,
+                      self.sigma, self.sigma_th)
+        scaled_accelerations(self.x, self.zero_v, self.rho, self.mass, self.sigma, self.p, self.E, self.K,
+                             self.alpha, self.T0, self.c_v, self.mech, self.nbr, self.cnt, ps.h, ps.dim,
+                             nm.beta1, nm.beta2, nm.artificial_pressure, self.runner.nbar, self.runner.w_dp,
+                             self.runner.gravity, 0.0, nm.inertia_scaling, self.cs, self.acc, self.runner.gnorm)
+        force_residual(self.acc, self.rho, nm.inertia_scaling, self.fixed_mask, self.res)
+        d = ps.dim
+        plane = self.sigma[:, :d, :d]
+        s_ref = float(np.max(np.abs(plane))) if self.n else 0.0
+        s_th = float(np.max(np.abs(self.sigma_th))) if self.n else 0.0
+        s_ref = max(s_ref, 1e-3 * s_th, 1e-30)
+        r = float(self.res.max()) * ps.h / s_ref if self.n else 0.0
+        force = (self.mass * nm.inertia_scaling)[:, None] * self.acc      # N per unit depth^(3-d)
+        free = np.where(self.fixed_mask, 0.0, force)[:, :d].sum(axis=0)
+        reac = np.where(self.fixed_mask, force, 0.0)[:, :d].sum(axis=0)
+        gross = float(np.sum(np.abs(force[:, :d]))) + 1e-300
+        return r, {"sigma_ref_Pa": s_ref, "free_force_sum": free.tolist(), "reaction_sum": reac.tolist(),
+                   "net_force_over_gross": float(np.linalg.norm(free + reac) / gross)}
+
+    # ------------------------------------------------------------ one equilibrium
+    def shock(self) -> int:
+        """The step load at t = 0 (held faces, initial temperatures away from T0) is a dynamic
+        event whatever the later loading: ``shock_transits`` wave transit times of plain
+        explicit dynamics (artificial viscosity only) before the first relaxation, so its
+        overshoot and the plastic flow it causes are those of the dynamic solver."""
+        ps, nm, qs = self.ps, self.nm, self.qs
+        c = float(np.max(self.cs_max))
+        nsteps = int(math.ceil(qs.shock_transits * self.l_max / (c * self.dt))) if c > 0 else 0
+        if nsteps <= 0:
+            return 0
+        relax_kinetic_damping(
+            self.x, self.v, self.rho, self.S, self.strain, self.T, self.plastic, self.eps_p, self.mass,
+            self.rho0, self.K, self.alpha, self.T0, self.E, self.nu, self.mu, self.c_v, self.yield_stress,
+            self.model, self.nl_a, self.nl_b, self.mech, self.nbr, ps.h, ps.dim, nm.gradient_correction,
+            nm.beta1, nm.beta2, nm.artificial_pressure, self.runner.nbar, self.runner.w_dp,
+            self.runner.gravity, nm.inertia_scaling, self.fixed_mask, self.fixed_zero, self.any_fixed,
+            self.te_coef, self.dt, self.P, self.Q, self.acc, self.drho, self.L, self.te_sum,
+            self.runner.gnorm, nsteps, 0.0, False)
+        if np.max(np.linalg.norm(self.x - self.x_build, axis=1)) > 0.5 * self.skin:
+            self.rebuild()
+        return nsteps
+
+    def relax(self, t: float, shock: bool = False) -> dict:
+        ps, nm, qs = self.ps, self.nm, self.qs
+        chunk = qs.check_steps
+        steps = self.shock() if shock else 0
+        resets = 0
+        ke = 0.0
+        r, bal = self.residual()
+        while r > qs.residual_tolerance and steps < qs.max_relaxation_steps:
+            ke, rs = relax_kinetic_damping(
+                self.x, self.v, self.rho, self.S, self.strain, self.T, self.plastic, self.eps_p, self.mass,
+                self.rho0, self.K, self.alpha, self.T0, self.E, self.nu, self.mu, self.c_v, self.yield_stress,
+                self.model, self.nl_a, self.nl_b, self.mech, self.nbr, ps.h, ps.dim, nm.gradient_correction,
+                nm.beta1, nm.beta2, nm.artificial_pressure, self.runner.nbar, self.runner.w_dp,
+                self.runner.gravity, nm.inertia_scaling, self.fixed_mask, self.fixed_zero, self.any_fixed,
+                self.te_coef, self.dt, self.P, self.Q, self.acc, self.drho, self.L, self.te_sum,
+                self.runner.gnorm, chunk, ke)
+            steps += chunk
+            resets += rs
+            if not np.isfinite(self.x).all() or not np.isfinite(self.S).all():
+                raise InstabilityError(f"quasi-static relaxation at t = {t:.6g} s diverged (non-finite state); "
+                                       f"use time.mechanics: dynamic or reduce numerics.cfl")
+            if np.max(np.linalg.norm(self.x - self.x_build, axis=1)) > 0.5 * self.skin:
+                self.rebuild()
+            r, bal = self.residual()
+            if self.tick is not None:
+                self.tick()
+        self.v[:] = 0.0
+        self.total_steps += steps
+        rec = {"time": t, "steps": steps, "resets": resets, "residual": r, **bal,
+               "converged": bool(r <= qs.residual_tolerance)}
+        self.relaxations.append(rec)
+        if not rec["converged"] and qs.strict:
+            raise InstabilityError(f"quasi-static equilibrium not reached at t = {t:.6g} s: residual {r:.3g} > "
+                                   f"{qs.residual_tolerance:g} after {steps} relaxation steps; raise "
+                                   f"numerics.quasi_static.max_relaxation_steps or use time.mechanics: dynamic")
+        return rec
+
+    def predict(self, dt_macro: float) -> int:
+        """Predictor: drive every particle along the extrapolated displacement increment (the
+        last macro-step's, scaled by dt_macro / its dt; prescribed components by v dt_macro)
+        over ``predictor_steps`` pseudo-steps of constant velocity, through the same rate
+        equations (the strain, stress and plastic updates stay consistent). Returns steps."""
+        ps, nm, qs = self.ps, self.nm, self.qs
+        npred = qs.predictor_steps or (20 if self.any_fixed else 0)   # prescribed motion needs a drive
+        if npred <= 0 or dt_macro <= 0:
+            return 0
+        dx = np.zeros((self.n, 3))
+        if self.last_dx is not None and self.last_dt_macro > 0:
+            dx[:] = self.last_dx * (qs.predictor_factor * dt_macro / self.last_dt_macro)
+        if self.any_fixed:
+            dx[self.fixed_mask] = dt_macro * self.v_target[self.fixed_mask]
+        if not dx.any():
+            return 0
+        v_drive = dx / (npred * self.dt)
+        self.v[:] = v_drive
+        relax_kinetic_damping(
+            self.x, self.v, self.rho, self.S, self.strain, self.T, self.plastic, self.eps_p, self.mass,
+            self.rho0, self.K, self.alpha, self.T0, self.E, self.nu, self.mu, self.c_v, self.yield_stress,
+            self.model, self.nl_a, self.nl_b, self.mech, self.nbr, ps.h, ps.dim, nm.gradient_correction,
+            nm.beta1, nm.beta2, nm.artificial_pressure, self.runner.nbar, self.runner.w_dp,
+            self.runner.gravity, nm.inertia_scaling, self.all_fixed, v_drive, True,
+            self.te_coef, self.dt, self.P, self.Q, self.acc, self.drho, self.L, self.te_sum,
+            self.runner.gnorm, npred, 0.0)
+        self.v[:] = 0.0
+        return npred
+
+    def macro_step(self, st, dt_macro: float, T_eq: np.ndarray | None = None) -> list[dict]:
+        """Bring the solid from the last equilibrium (temperatures ``T_eq`` of the mechanical
+        particles, None: a step load at the current temperatures) to equilibrium at the
+        current temperatures ``st.T``, in m = ceil(max |dT| / temperature_increment) equal
+        temperature sub-increments (the heat equation's own step can be far larger than the
+        load increment the plastic path needs): drive the predicted / prescribed displacement
+        increment, relax. The thermoelastic change the relaxations book is added to st.T."""
+        i = self.idx
+        x_before = np.ascontiguousarray(st.x[i])
+        T_now = np.ascontiguousarray(st.T[i])
+        shock = T_eq is None and self.qs.shock_transits > 0
+        if T_eq is None or self.n == 0:
+            m, T_eq = 1, T_now
+        else:
+            dT = float(np.max(np.abs(T_now - T_eq)))
+            m = max(1, int(math.ceil(dT / self.qs.temperature_increment - 1e-9)))
+        recs = []
+        booked = np.zeros(self.n)                     # thermoelastic change of the relaxations
+        for k in range(1, m + 1):
+            T_k = T_eq + (k / m) * (T_now - T_eq) + booked
+            self.T[:] = T_k
+            x_k = self.x.copy()
+            npred = self.predict(dt_macro / m)
+            self.total_steps += npred
+            rec = self.relax(st.t, shock=shock)
+            rec["predictor_steps"] = npred
+            rec["increment"] = [k, m]
+            booked += self.T - T_k
+            if dt_macro > 0:
+                self.last_dx = self.x - x_k
+                self.last_dt_macro = dt_macro / m
+            recs.append(rec)
+        self.T[:] = T_now + booked
+        self.scatter(st, T_now, dt_macro, x_before)
+        return recs
+
+
+def run_quasi_static(runner, st, times: list[float], on_output: Callable, on_progress: Callable | None = None,
+                     on_checkpoint: Callable | None = None, frames_written: int = 0,
+                     on_tick: Callable | None = None) -> dict:
+    """March the heat equation through ``times`` (outputs hit exactly) with a mechanical
+    equilibrium at every macro-step. Returns statistics (the summary's ``quasi_static``)."""
+    ps, qs = runner.ps, runner.numerics.quasi_static
+    runner.rebuild_heat(st)                   # heat operator (the mechanics has its own list)
+    runner.last_dt = None                     # outputs take st.v as it is (quasi-static velocity)
+    solver = QuasiStaticSolver(runner, st)
+    solver.tick = on_tick
+    heat_dt_max = runner.dt_fraction * runner.thermal_limit
+    mech_idx = solver.idx
+    T_eq = st.T[mech_idx].copy()
+    t_eq = st.t
+    heat_steps = 0
+    macro = 0
+    solver.macro_step(st, 0.0)                # equilibrium of the initial state (held faces: a step load)
+    for k, t_out in enumerate(times):
+        if t_out > st.t:
+            span = t_out - st.t
+            nsteps = max(1, int(math.ceil(span / heat_dt_max * (1 - 1e-12))))
+            dt_h = span / nsteps
+            t0, done = st.t, 0
+            while done < nsteps:
+                m = min(qs.heat_chunk, nsteps - done)
+                explicit_heat_steps(st.T, runner.work, runner.nbr_h, runner.cnt_h, runner.a_heat,
+                                    runner.sources_rate, dt_h, m)
+                done += m
+                heat_steps += m
+                st.t = t0 + done * dt_h
+                dT = float(np.max(np.abs(st.T[mech_idx] - T_eq))) if mech_idx.size else 0.0
+                if dT >= qs.temperature_increment or done == nsteps:
+                    if done == nsteps:
+                        st.t = t_out
+                    macro += len(solver.macro_step(st, st.t - t_eq, T_eq))
+                    T_eq = st.T[mech_idx].copy()
+                    t_eq = st.t
+                    runner.check(st)
+                    if on_progress is not None:
+                        on_progress(st.t)
+        st.step = heat_steps
+        if k < frames_written:
+            continue
+        on_output(k, t_out, st)
+    rel = solver.relaxations
+    worst = max(rel, key=lambda r: r["residual"]) if rel else None
+    runner.heat_substeps = heat_steps
+    return {
+        "steps": solver.total_steps, "dt_min_s": solver.dt, "dt_max_s": solver.dt,
+        "mechanical_limit_s": solver.dt, "heat_dt_max_s": heat_dt_max, "heat_substeps": heat_steps,
+        "neighbour_rebuilds": runner.rebuilds, "heat_operator_rebuilds": runner.heat_rebuilds,
+        "quasi_static": {
+            "method": "kinetic-damping dynamic relaxation of the explicit SPH momentum balance per macro-step",
+            "macro_steps": macro + 1,
+            "heat_steps_with_equilibrium": len({r["time"] for r in rel}),
+            "relaxation_steps": solver.total_steps,
+            "temperature_increment_K": qs.temperature_increment,
+            "residual_tolerance": qs.residual_tolerance,
+            "max_residual": worst["residual"] if worst else None,
+            "max_residual_time_s": worst["time"] if worst else None,
+            "all_converged": all(r["converged"] for r in rel),
+            "final": rel[-1] if rel else None,
+            "unconverged_macro_steps": sum(1 for r in rel if not r["converged"]),
+        },
+    }

@@ -1,0 +1,176 @@
+"""Quasi-static TMC-SPH (time.mechanics: quasi_static): analytical equilibria, the force
+balance, the auto criterion, and the deviation from the explicit dynamic solver on a
+reduced plate."""
+import math
+import tempfile
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from mdsph.config import validate
+from sphsolver.particles import build_particles
+from sphsolver.quasi_static import choose_mechanics
+from sphsolver.scene import Scene
+from sphsolver.simulate import run_scene
+
+
+def strip(nx=21, ny=7, L=0.2, E=70e9, nu=0.3, rho=2700.0, c=900.0, alpha=2e-5, dT=50.0, T0=300.0,
+          clamp=False, mechanics="quasi_static", **numerics):
+    dx = L / (nx - 1)
+    d = {
+        "name": "strip", "dimension": 2, "resolution": {"dx": dx, "h_over_dx": 1.8},
+        "physics": ["thermal", "mechanical"],
+        "materials": {"m": {"density": rho, "specific_heat": c, "conductivity": 1e-6, "youngs_modulus": E,
+                            "poisson_ratio": nu, "thermal_expansion": alpha}},
+        "bodies": [{"name": "b", "material": "m", "box": {"lower": [0.0, 0.0], "upper": [L, (ny - 1) * dx]},
+                    "initial_temperature": T0 + dT, "reference_temperature": T0}],
+        "time": {"end": 1.0, "outputs": [], "mechanics": mechanics},
+        "numerics": {"quasi_static": {"residual_tolerance": 1e-5}, **numerics},
+        "output_vtu": False, "checkpoint_interval_s": None,
+        "analysis": {"field_snapshots": False},
+    }
+    if clamp:
+        d["velocity_boundaries"] = [
+            {"name": "left", "region": {"body": "b", "side": "xmin"}, "velocity": [0.0, None]},
+            {"name": "right", "region": {"body": "b", "side": "xmax"}, "velocity": [0.0, None]}]
+    return d
+
+
+def run(d):
+    out = Path(tempfile.mkdtemp(prefix="mdsph-qs-"))
+    res = run_scene(validate(Scene, d, "<test>"), out, quiet=True)["results"]
+    with h5py.File(out / "particles.h5") as f:
+        part = f["particles/all"]
+        fields = {k: part[f"{k}/value"][-1] for k in ("initial_position", "displacement", "stress", "temperature")}
+    return res, fields
+
+
+def test_free_uniform_expansion_is_stress_free_with_the_plane_strain_strain():
+    """A free plate heated uniformly by dT: in-plane stresses vanish and the in-plane strain
+    is (1 + nu) alpha dT_eff (plane strain), dT_eff = dT - 2 beta e from the thermoelastic
+    term of the strain increment (beta = 3 K alpha T0/(rho c)); sigma_zz = -E alpha dT_eff.
+    Tolerances: 0.5% (the solver is geometrically nonlinear at e ~ 1e-3, the formula
+    linear); in-plane stress below 0.5% of |sigma_zz| (residual tolerance 1e-5 x the surface
+    truncation of the corrected gradient)."""
+    E, nu, alpha, dT, rho, c, T0, L = 70e9, 0.3, 2e-5, 50.0, 2700.0, 900.0, 300.0, 0.2
+    res, f = run(strip(E=E, nu=nu, alpha=alpha, dT=dT, rho=rho, c=c, T0=T0, L=L))
+    x0, u, s = f["initial_position"], f["displacement"], f["stress"]
+    left, right = x0[:, 0] < 1e-9, x0[:, 0] > L - 1e-9
+    strain = (u[right, 0].mean() - u[left, 0].mean()) / L
+    K = E / (3 * (1 - 2 * nu))
+    beta = 3 * K * alpha * T0 / (rho * c)
+    e = (1 + nu) * alpha * dT / (1 + 2 * beta * (1 + nu) * alpha)
+    assert strain == pytest.approx(e, rel=0.005)
+    dT_eff = dT - 2 * beta * e
+    assert f["temperature"].mean() - T0 == pytest.approx(dT_eff, rel=1e-3)   # the coupling term is booked
+    szz = -E * alpha * dT_eff
+    assert np.median(s[:, 2]) == pytest.approx(szz, rel=0.01)
+    assert np.max(np.abs(s[:, [0, 1, 3]])) < 5e-3 * abs(szz)
+    q = res["quasi_static"]
+    assert res["mechanics"] == "quasi_static" and q["all_converged"]
+    assert q["max_residual"] <= 1e-5
+    assert q["final"]["net_force_over_gross"] < 1e-10        # pair forces antisymmetric: momentum balance
+
+
+def test_clamped_strip_stress_and_reactions():
+    """A strip clamped in x at both ends (free in y), heated uniformly, linear elastic: eps_xx =
+    eps_zz = 0, sigma_yy = 0 give sigma_xx = sigma_zz = -E alpha dT/(1 - nu) (a huge c makes the
+    thermoelastic term negligible). The clamps' reactions balance each other (sum of internal
+    forces = reactions = 0) and the left one carries -sigma_xx x height within the SPH
+    surface truncation (8%: two layers of the lattice of 7 rows lack neighbours)."""
+    E, nu, alpha, dT, L = 70e9, 0.3, 2e-5, 50.0, 0.2
+    nx, ny = 21, 7
+    res, f = run(strip(nx=nx, ny=ny, E=E, nu=nu, alpha=alpha, dT=dT, c=1e9, clamp=True))
+    x0, s = f["initial_position"], f["stress"]
+    dx = L / (nx - 1)
+    interior = (x0[:, 0] > 3 * dx) & (x0[:, 0] < L - 3 * dx)
+    expected = -E * alpha * dT / (1 - nu)
+    np.testing.assert_allclose(np.median(s[interior, 0]), expected, rtol=0.01)
+    np.testing.assert_allclose(np.median(s[interior, 2]), expected, rtol=0.01)
+    assert np.max(np.abs(s[interior, 1])) < 0.02 * abs(expected)
+    q = res["quasi_static"]
+    assert q["all_converged"]
+    reac = np.array(q["final"]["reaction_sum"])
+    assert abs(reac[0]) < 1e-9 * abs(expected) * dx         # both clamps: equal and opposite
+    assert q["final"]["net_force_over_gross"] < 1e-10
+
+
+def test_auto_picks_quasi_static_for_the_plates_and_dynamic_for_the_paper_plate():
+    from conftest import CONFIGS, load_yaml
+
+    for name, want in (("aluminium_plate", "quasi_static"), ("aluminium_polyimide_plate", "quasi_static"),
+                       ("plate2d_thermal_deformation", "dynamic")):
+        path = CONFIGS / "sph" / f"{name}.yaml"
+        d = load_yaml(path)
+        d.setdefault("time", {})["mechanics"] = "auto"
+        d["resolution"]["dx"] = d["resolution"]["dx"] * (4 if name != "plate2d_thermal_deformation" else 2)
+        for b in d["bodies"]:
+            if "dx" in b:
+                b["dx"] = b["dx"] * 4
+        sc = validate(Scene, d, str(path))
+        mode, crit = choose_mechanics(sc, build_particles(sc, str(path)))
+        assert mode == want, (name, crit)
+        assert (crit["ratio"] > 100) == (want == "quasi_static")
+
+
+def _plate_pair(tmp_path, dx, end, outputs, dynamic_inertia=None, **material):
+    """The bare aluminium plate at resolution dx, run quasi-statically and dynamically with
+    the heat step at 0.05 of its limit (with the default 0.5 the two drivers' different
+    heat-step sequences alone move the temperature by ~1% at these coarse resolutions)."""
+    from conftest import CONFIGS, load_yaml
+
+    path = str(CONFIGS / "sph" / "aluminium_plate.yaml")
+    base = load_yaml(path)
+    base["resolution"]["dx"] = dx
+    base["time"].update({"end": end, "outputs": outputs, "dt_fraction": 0.05})
+    base.update({"output_vtu": False, "checkpoint_interval_s": None})
+    base["analysis"].update({"field_snapshots": False, "plot_probes": []})
+    base["materials"]["aluminium"].update(material)
+    if dynamic_inertia is not None:
+        base["numerics"]["inertia_scaling"] = dynamic_inertia
+    runs = {}
+    for mode in ("quasi_static", "dynamic"):
+        d = {**base, "time": {**base["time"], "mechanics": mode}}
+        runs[mode] = tmp_path / mode
+        runs[mode].mkdir()
+        res = run_scene(validate(Scene, d, path), runs[mode], scene_path=path, quiet=True)["results"]
+        assert res["mechanics"] == mode
+    return runs
+
+
+def test_reduced_elastic_plate_matches_the_dynamic_quasi_static_path(tmp_path):
+    """Linear elastic plate (no path dependence), dx 20 mm, 1 s: the quasi-static equilibria
+    reproduce the dynamic solver at inertia x1e2 (itself within 0.8% of the paper's inertia
+    at dx 10 mm, docs/speed-accuracy.md) along the midline: von Mises within 1% of its peak
+    (measured 0.4%), displacement within 3% of its peak (1.5%), each stress component within
+    3.5% of the peak stress (2.6%: sigma_xx at the particle next to the 50 K face, where
+    T drops 354 K over one dx; 1.0% at dx 10 mm)."""
+    from sphsolver.compare_runs import probe_deviation
+
+    runs = _plate_pair(tmp_path, 0.02, 1.0, [0.5], dynamic_inertia=100.0, model="linear_elastic")
+    dev = probe_deviation(runs["quasi_static"], runs["dynamic"])
+    print({k: round(v["relative_to_peak"], 4) for k, v in dev.items()})
+    peak = dev["von_mises_stress"]["peak_ref"]
+    assert dev["von_mises_stress"]["relative_to_peak"] < 0.01
+    for comp in ("stress_xx", "stress_yy", "stress_zz"):
+        assert dev[comp]["max_abs"] < 0.035 * peak, comp
+    assert dev["displacement_x"]["relative_to_peak"] < 0.03
+
+
+def test_reduced_bare_plate_quasi_static_vs_dynamic(tmp_path):
+    """The elastic-plastic bare plate at dx 20 mm to 5 s, quasi-static vs the explicit dynamic
+    solver at its default inertia x1e4: midline temperature and thermal stress within 1% of
+    the peak (the thermoelastic term is tiny, so both see the same heat equation; measured
+    0.1%). The plastic stress field is path dependent (the dynamic solver's answer moves by
+    tens of % with its own heat step and inertia scaling: docs/speed-accuracy.md); here only
+    a loose bound on the displacement (measured 4.8%) guards against a broken equilibrium."""
+    from sphsolver.compare_runs import probe_deviation
+
+    runs = _plate_pair(tmp_path, 0.02, 5.0, [2.5])
+    dev = probe_deviation(runs["quasi_static"], runs["dynamic"])
+    print({k: round(v["relative_to_peak"], 4) for k, v in dev.items()})
+    assert dev["temperature"]["relative_to_peak"] < 0.01
+    assert dev["thermal_stress"]["relative_to_peak"] < 0.01
+    assert dev["displacement_x"]["relative_to_peak"] < 0.15
