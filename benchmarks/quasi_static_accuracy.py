@@ -75,6 +75,7 @@ def main():
     ap.add_argument("--variants", nargs="+", default=["quasi_static"])
     ap.add_argument("--set", dest="extra", action="append", default=[])
     ap.add_argument("--rerun", action="store_true")
+    ap.add_argument("--probe", default="midline")
     a = ap.parse_args()
     common = ["output_vtu=false", "analysis.field_snapshots=false", "checkpoint_interval_s=null"] + a.extra
     if a.dx:
@@ -89,9 +90,9 @@ def main():
     rows = [(a.reference, ref, None)]
     for v in a.variants:
         res = run(a.config, v, out / slug(v), common, a.rerun)
-        rows.append((v, res, probe_deviation(out / slug(v), out / slug(a.reference))))
+        rows.append((v, res, probe_deviation(out / slug(v), out / slug(a.reference), a.probe)))
     head = "| variant | mechanical steps | macro-steps | process wall | " + " | ".join(SHOWN) + " |"
-    print(f"reference: {a.reference}; deviation = max over the midline and outputs, % of the reference's peak")
+    print(f"reference: {a.reference}; deviation = max over the probe and outputs, % of the reference's peak")
     print(head)
     print("|" + "---|" * (4 + len(SHOWN)))
     for v, res, dev in rows:

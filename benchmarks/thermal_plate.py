@@ -7,7 +7,16 @@ Side by side in one process, on the same particles and the same time step:
 Reports wall time, particle-steps/s and the midline max error vs the analytical series at
 10, 100, 300, 500 s. Median of --repeats runs.
 
+--whole-process: the same plate as whole processes instead, median of --repeats each:
+  * ``mdsph simulate configs/sph/plate2d_heat.yaml`` with its default settings (auto dt =
+    half the limit, VTU, plots; the first run of a fresh checkout also builds the operator
+    cache and loads the numba cache: run it once before, as --warm does);
+  * the LAMMPS executable (``lmp`` of the wheel, 1 rank) on the same plate at its largest
+    stable step 1/14 s (stability limit 0.0737 s), writing the temperatures at 10/100/300/500 s
+    (``write_dump``), its start-up included.
+
     .venv/bin/python benchmarks/thermal_plate.py --repeats 5 --json runs/benchmarks/thermal_plate.json
+    .venv/bin/python benchmarks/thermal_plate.py --whole-process --repeats 3
 """
 from __future__ import annotations
 
@@ -84,11 +93,94 @@ def bench_lammps(ps, dt):
             "errors_K": midline_errors(ps, snaps)}
 
 
+LAMMPS_DECK = """units si
+dimension 2
+atom_style sph
+boundary f f p
+newton on
+lattice sq {dx}
+region box block -0.5 {nxm} -0.5 {nym} -0.5 0.5
+create_box 2 box
+create_atoms 1 box
+region lo block INF 0.5 INF INF INF INF units lattice
+region hi block {nxh} INF INF INF INF INF units lattice
+group g_lo region lo
+group g_hi region hi
+group fixedT union g_lo g_hi
+group free subtract all fixedT
+set group fixedT type 2
+mass * {mass}
+set group all sph/rho {rho}
+set group all sph/e 375.0
+set group fixedT sph/e 273.0
+pair_style sph/heatconduction
+pair_coeff * * {D} {h}
+neighbor {skin} bin
+neigh_modify every 1000000 delay 0 check no
+fix integ free sph/stationary
+compute e all sph/e/atom
+timestep {dt}
+thermo 100000000
+{runs}
+"""
+
+
+def whole_process(repeats: int, out: Path) -> dict:
+    """Whole-process wall times [s] of mdsph simulate and of the LAMMPS executable."""
+    import os
+    import subprocess
+
+    out.mkdir(parents=True, exist_ok=True)
+    mdsph = [str(ROOT / ".venv" / "bin" / "mdsph"), "simulate", str(SCENE), "-o", str(out / "mdsph"), "-q",
+             "--force"]
+    dt = 1.0 / 14.0
+    runs, t_prev = [], 0.0
+    for k, t in enumerate(TIMES[1:]):
+        runs.append(f"run {int(round((t - t_prev) / dt))}")
+        runs.append(f"write_dump all custom {out / f'lammps_{k}.dump'} id x y c_e modify sort id")
+        t_prev = t
+    deck = out / "plate.lmp"
+    deck.write_text(LAMMPS_DECK.format(dx=0.01, nxm=200.5, nym=50.5, nxh=199.5, mass=2000.0 * 1e-4, rho=2000.0,
+                                       D=100.0 / (2000.0 * 106.0), h=0.018, skin=1e-4, dt=dt, runs="\n".join(runs)))
+    import lammps
+
+    lmp = Path(lammps.__file__).parent / "lmp"
+    env = dict(os.environ, LD_LIBRARY_PATH=str(ROOT / ".venv" / "lib"), OMP_NUM_THREADS="1")
+    lammps_cmd = [str(lmp), "-in", str(deck), "-log", "none", "-screen", "none", "-nocite"]
+    subprocess.run(mdsph, check=True, cwd=ROOT)                 # warm: numba + operator caches
+    subprocess.run(lammps_cmd, check=True, cwd=out, env=env)
+    res = {"mdsph simulate (whole process, default settings)": [], "LAMMPS lmp (whole process, dt 1/14 s)": []}
+    for _ in range(repeats):
+        for name, cmd, kw in (("mdsph simulate (whole process, default settings)", mdsph, {"cwd": ROOT}),
+                              ("LAMMPS lmp (whole process, dt 1/14 s)", lammps_cmd, {"cwd": out, "env": env})):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, **kw)
+            res[name].append(time.perf_counter() - t0)
+    summary = json.loads((out / "mdsph" / "summary.json").read_text())["results"]
+    return {name: {"wall_s": statistics.median(v), "wall_s_all": v} for name, v in res.items()} | {
+        "_mdsph": {"process_start_to_first_step_s": summary.get("process_start_to_first_step_s"),
+                   "stability_limit_method": summary.get("stability_limit_method"),
+                   "steps": summary.get("steps"), "integration_s": summary.get("integration_s")}}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--json", type=Path, default=ROOT / "runs" / "benchmarks" / "thermal_plate.json")
+    ap.add_argument("--whole-process", action="store_true", help="whole processes: mdsph simulate vs lmp")
     args = ap.parse_args()
+    if args.whole_process:
+        res = whole_process(args.repeats, ROOT / "runs" / "benchmarks" / "thermal_plate_whole")
+        for name, r in res.items():
+            if not name.startswith("_"):
+                print(f"{name:52s} median {r['wall_s']:.3f} s  all " + " ".join(f"{w:.3f}" for w in r["wall_s_all"]))
+        print(json.dumps(res["_mdsph"]))
+        meta = {"date": time.strftime("%Y-%m-%d %H:%M"), "cpus": __import__("os").cpu_count(),
+                "repeats": args.repeats}
+        path = args.json.with_name(args.json.stem + "_whole_process.json")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({"meta": meta, "results": res}, indent=2))
+        return
     cfg, _ = load_config(SCENE, Scene)
     ps = build_particles(cfg, SCENE)
     op = build_thermal_operator(ps, [], "corrected")

@@ -19,9 +19,15 @@ LABELS = {
 }
 
 
+# PNG: fast zlib level (the figures are line plots: 1 costs ~10% more bytes, a fraction of the time)
+PNG = {"dpi": 130, "format": "png", "pil_kwargs": {"compress_level": 1}}
+
+
 def probe_profiles(path: Path, title: str, coord_label: str, s: np.ndarray, times: list[float],
                    values: list[np.ndarray], reference: list[np.ndarray] | None, field: str):
-    fig, ax = plt.subplots(figsize=(7, 4.2), constrained_layout=True)
+    # fixed margins instead of constrained layout: that layout engine drew every figure twice
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.12, top=0.92)
     colours = plt.cm.viridis(np.linspace(0, 0.9, max(len(times), 1)))
     for t, v, col in zip(times, values, colours):
         ax.plot(s, v, "o", ms=2.5, color=col, label=f"SPH t = {t:g} s")
@@ -35,7 +41,7 @@ def probe_profiles(path: Path, title: str, coord_label: str, s: np.ndarray, time
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=130, format="png")
+        fig.savefig(tmp, **PNG)
     plt.close(fig)
 
 
@@ -51,5 +57,5 @@ def field_snapshot(path: Path, x: np.ndarray, values: np.ndarray, title: str, fi
     ax.set_title(title)
     ax.set_xlabel("x [m]")
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=130, format="png")
+        fig.savefig(tmp, **PNG)
     plt.close(fig)

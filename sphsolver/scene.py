@@ -168,11 +168,11 @@ class QuasiStatic(StrictModel):
     """time.mechanics quasi_static: kinetic-damping dynamic relaxation to equilibrium per macro-step."""
 
     temperature_increment: PositiveFloat = Field(
-        2.0, description="load increment: a new equilibrium once a mechanical particle's temperature moved this much "
+        10.0, description="load increment: a new equilibrium once a mechanical particle's temperature moved this much "
                          "[K] (and at every output); a heat step that moves it more is split into equal temperature "
                          "sub-increments")
     residual_tolerance: PositiveFloat = Field(
-        1e-3, description="equilibrium reached when max_i |f_i| h / sigma_ref is below this (f_i: out-of-balance "
+        1e-2, description="equilibrium reached when max_i |f_i| h / sigma_ref is below this (f_i: out-of-balance "
                           "force density at rest, sigma_ref: largest in-plane stress magnitude)")
     max_relaxation_steps: PositiveInt = Field(20000, description="relaxation steps per macro-step at most")
     cfl: float = Field(0.3, gt=0.0, le=1.0, description="pseudo-time step of the relaxation: cfl h / c")

@@ -239,6 +239,8 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     # just above the limit) is caught at the first chunk that leaves the widening band
     src_rate = (float(max(op.src.max(), 0.0)), float(max(-op.src.min(), 0.0))) if scene.heat_sources else (0.0, 0.0)
 
+    from . import plot_worker
+    plot_worker.start()     # matplotlib loads in a forked worker while the run goes (before any file is open)
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,
                                         "laplacian": scene.numerics.laplacian, "integrator": tc.integrator},
                    resume=resume and tc.integrator == "explicit", quiet=quiet)
@@ -279,6 +281,8 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         raise ki from None
     finally:
         # keep what was written (last good outputs) even when the run went unstable
+        if not ok:
+            plot_worker.abandon()
         run.close(ok, interrupted)
     t_int = _time.perf_counter() - t_int0
     run.verify(times)
@@ -290,6 +294,7 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     if run.vtu is not None:
         files.append(run.vtu.pvd)
     files += make_plots(scene, ps, hist, out_dir)
+    plot_worker.finish()
     steps = stats["steps"]
     results = {
         "particles": ps.n,
@@ -431,9 +436,9 @@ def make_plots(scene: Scene, ps: ParticleSet, probe_hist: dict, out_dir: Path) -
                 if all(field in r for r in refs):
                     ref = [r[field] for r in refs]
             path = pdir / f"{name}_{field}.png"
-            from . import plots  # matplotlib only when plotting (start-up time)
+            from . import plot_worker  # matplotlib only when plotting, in the worker if one runs
 
-            plots.probe_profiles(path, f"{scene.name}: {field} along '{name}'",
+            plot_worker.draw("probe_profiles", path, f"{scene.name}: {field} along '{name}'",
                                  f"distance along {name} [m]", s, times, vals, ref, field)
             files.append(path)
     return files

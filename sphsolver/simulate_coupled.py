@@ -75,6 +75,8 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
                     "the mechanical (CFL)", scene_path)
     dt_user = None if scene.time.dt == "auto" else float(scene.time.dt)
     plane = "plane strain" if ps.dim == 2 else ("uniaxial strain" if ps.dim == 1 else "3D")
+    from . import plot_worker
+    plot_worker.start()     # matplotlib loads in a forked worker while the run goes (before any file is open)
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,
                                         "laplacian": scene.numerics.laplacian,
                                         "physics": ",".join(scene.physics), "plane": plane},
@@ -123,6 +125,8 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         interrupted = True
         raise ki from None
     finally:
+        if not ok:
+            plot_worker.abandon()
         run.close(ok, interrupted)
     t_int = _time.perf_counter() - t_int0
     run.verify(times)
@@ -135,6 +139,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     files += displacement_plots(scene, ps, hist, out_dir)
     if scene.analysis.field_snapshots:
         files += field_snapshots(scene, h5path, out_dir)
+    plot_worker.finish()
     steps = stats["steps"]
     ratios = [e["kinetic_J"] / e["strain_J"] for e in energy_log if e["strain_J"] > 0]
     results = {
@@ -203,9 +208,9 @@ def field_snapshots(scene, h5path: Path, out_dir: Path) -> list[Path]:
                 continue
             u = part["displacement/value"][k]
             path = out_dir / "plots" / f"displacement_field_{k:03d}.png"
-            from . import plots
+            from . import plot_worker
 
-            plots.field_snapshot(path, x0, np.linalg.norm(u, axis=1),
+            plot_worker.draw("field_snapshot", path, x0, np.linalg.norm(u, axis=1),
                                  f"{scene.name}: |u| at t = {t:g} s (initial positions)", "displacement")
             files.append(path)
     return files
@@ -224,9 +229,9 @@ def displacement_plots(scene, ps, probe_hist, out_dir: Path) -> list[Path]:
         ux = [f["displacement"][:, 0] for _, f in hist]
         ref = [static_thermal_displacement(ps, idx, f["thermal_strain"]) for _, f in hist]
         path = pdir / f"{name}_displacement_x.png"
-        from . import plots
+        from . import plot_worker
 
-        plots.probe_profiles(path, f"{scene.name}: u_x along '{name}' vs static alpha dT solution",
+        plot_worker.draw("probe_profiles", path, f"{scene.name}: u_x along '{name}' vs static alpha dT solution",
                              f"distance along {name} [m]", s, times, ux, ref, "displacement")
         files.append(path)
         # displacement field snapshots (particles at initial positions)

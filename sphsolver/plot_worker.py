@@ -1,0 +1,129 @@
+"""Figures off the critical path: a forked worker process imports matplotlib while the solver
+runs (the import and the first figure cost more than the paper plate's whole integration)
+and draws the figures it is sent; ``finish()`` waits until every figure is on disk, so a
+run's files are complete when it returns, as before.
+
+``start()`` at the beginning of a run; ``draw(name, *args)`` calls ``sphsolver.plots.<name>``
+in the worker (or here when no worker runs: ``MDSPH_PLOT_WORKER=off``, no fork on the
+platform, or the worker died); ``finish()`` re-raises the first error a figure raised.
+"""
+from __future__ import annotations
+
+import os
+import sys
+
+_worker = None   # [process, connection, jobs sent]
+
+
+def _serve(conn):  # pragma: no cover - runs in the child
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)   # the parent's handlers raise; here: just stop
+    signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C goes to the parent, which stops us
+    try:
+        from . import plots
+    except Exception as exc:  # matplotlib missing or broken: report at the first job
+        plots, err = None, exc
+    else:
+        err = None
+    errors = []
+    while True:
+        try:
+            job = conn.recv()
+        except EOFError:
+            break
+        if job is None:
+            conn.send(errors)
+            break
+        name, args = job
+        try:
+            if plots is None:
+                raise err
+            getattr(plots, name)(*args)
+        except Exception as exc:
+            errors.append(f"{name}: {type(exc).__name__}: {exc}")
+    conn.close()
+    os._exit(0)
+
+
+def start() -> bool:
+    """Fork the worker (once per run), before the run opens any file (an HDF5 file open across
+    the fork would keep its lock in the child). Returns whether one runs."""
+    global _worker
+    _stop()                             # a worker left by a run that failed after its integration
+    if os.environ.get("MDSPH_PLOT_WORKER", "on").lower() in ("off", "0", "no") or not hasattr(os, "fork"):
+        return False
+    if "matplotlib" in sys.modules:     # already paid in this process: draw here
+        return False
+    import multiprocessing as mp
+
+    try:
+        ctx = mp.get_context("fork")
+        parent, child = ctx.Pipe()
+        proc = ctx.Process(target=_serve, args=(child,), daemon=True, name="mdsph-plots")
+        proc.start()
+        child.close()
+    except (OSError, ValueError):
+        return False
+    _worker = [proc, parent, []]
+    return True
+
+
+def draw(name: str, *args) -> None:
+    global _worker
+    if _worker is not None:
+        try:
+            _worker[1].send((name, args))
+            _worker[2].append((name, args))
+            return
+        except (OSError, EOFError, BrokenPipeError):
+            _stop()
+    from . import plots
+
+    getattr(plots, name)(*args)
+
+
+def _stop():
+    global _worker
+    if _worker is not None:
+        proc, conn, _ = _worker
+        _worker = None
+        try:
+            conn.close()
+        finally:
+            if proc.is_alive():
+                proc.terminate()
+            proc.join(5)
+
+
+def finish() -> None:
+    """Wait for every figure sent; raise if one failed."""
+    global _worker
+    if _worker is None:
+        return
+    proc, conn, jobs = _worker
+    _worker = None
+    errors = None
+    try:
+        conn.send(None)
+        errors = conn.recv()
+    except (OSError, EOFError):
+        pass
+    finally:
+        conn.close()
+        proc.join(30)
+        if proc.is_alive():
+            proc.terminate()
+    if errors is None:                  # the worker died: draw everything here
+        from . import plots
+
+        for name, args in jobs:
+            getattr(plots, name)(*args)
+        return
+    if errors:
+        raise RuntimeError("figures failed: " + "; ".join(errors))
+
+
+def abandon() -> None:
+    """Stop the worker without waiting (a run that failed or was interrupted)."""
+    _stop()
