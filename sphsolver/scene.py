@@ -136,7 +136,7 @@ class TimeControl(TimeWindow):
     implicit_steps_per_output: PositiveInt = Field(
         20, description="implicit 'auto': uniform steps per output interval (CN error <= 0.03 K on the paper plate at 20)")
     mechanics: Literal["auto", "quasi_static", "dynamic"] = Field(
-        "auto", description="mechanical scenes: 'dynamic' explicit leapfrog with inertia; 'quasi_static' static "
+        "dynamic", description="mechanical scenes: 'dynamic' explicit leapfrog with inertia; 'quasi_static' static "
                             "equilibrium of the same discrete momentum balance at every thermal macro-step "
                             "(numerics.quasi_static); 'auto' quasi-static when the loading time (thermal diffusion "
                             "time of the smallest mechanical body, L/|v| of prescribed velocities; 0 with an initial "

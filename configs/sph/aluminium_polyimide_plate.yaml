@@ -33,6 +33,7 @@ time:
   dt: auto
   dt_fraction: 0.5
   outputs: [5.0, 10.0, 25.0, 50.0]
+  mechanics: auto              # quasi-static here (loading/transit ~1e5): equilibrium per thermal macro-step (docs/speed-accuracy.md)
 numerics:
   mass_scaling: 100.0          # the paper's: rho x100, k x100 for the aluminium
   inertia_scaling: 1.0e4       # fast lever: mechanics-only mass scaling, wave speed 504 -> 5 m/s (docs/insulation.md)
