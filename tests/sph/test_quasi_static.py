@@ -115,7 +115,7 @@ def test_auto_picks_quasi_static_for_the_plates_and_dynamic_for_the_paper_plate(
         assert (crit["ratio"] > 100) == (want == "quasi_static")
 
 
-def _plate_pair(tmp_path, dx, end, outputs, dynamic_inertia=None, **material):
+def _plate_pair(tmp_path, dx, end, outputs, dynamic_inertia=None, qs_tolerance=None, **material):
     """The bare aluminium plate at resolution dx, run quasi-statically and dynamically with
     the heat step at 0.05 of its limit (with the default 0.5 the two drivers' different
     heat-step sequences alone move the temperature by ~1% at these coarse resolutions)."""
@@ -130,6 +130,8 @@ def _plate_pair(tmp_path, dx, end, outputs, dynamic_inertia=None, **material):
     base["materials"]["aluminium"].update(material)
     if dynamic_inertia is not None:
         base["numerics"]["inertia_scaling"] = dynamic_inertia
+    if qs_tolerance is not None:
+        base["numerics"]["quasi_static"] = {"residual_tolerance": qs_tolerance}
     runs = {}
     for mode in ("quasi_static", "dynamic"):
         d = {**base, "time": {**base["time"], "mechanics": mode}}
@@ -141,7 +143,8 @@ def _plate_pair(tmp_path, dx, end, outputs, dynamic_inertia=None, **material):
 
 
 def test_reduced_elastic_plate_matches_the_dynamic_quasi_static_path(tmp_path):
-    """Linear elastic plate (no path dependence), dx 20 mm, 1 s: the quasi-static equilibria
+    """Linear elastic plate (no path dependence), dx 20 mm, 1 s, equilibrium residual 1e-3 (at the
+    default 1e-2: von Mises 0.85%, u 3.4%): the quasi-static equilibria
     reproduce the dynamic solver at inertia x1e2 (itself within 0.8% of the paper's inertia
     at dx 10 mm, docs/speed-accuracy.md) along the midline: von Mises within 1% of its peak
     (measured 0.4%), displacement within 3% of its peak (1.5%), each stress component within
@@ -149,7 +152,7 @@ def test_reduced_elastic_plate_matches_the_dynamic_quasi_static_path(tmp_path):
     T drops 354 K over one dx; 1.0% at dx 10 mm)."""
     from sphsolver.compare_runs import probe_deviation
 
-    runs = _plate_pair(tmp_path, 0.02, 1.0, [0.5], dynamic_inertia=100.0, model="linear_elastic")
+    runs = _plate_pair(tmp_path, 0.02, 1.0, [0.5], dynamic_inertia=100.0, qs_tolerance=1e-3, model="linear_elastic")
     dev = probe_deviation(runs["quasi_static"], runs["dynamic"])
     print({k: round(v["relative_to_peak"], 4) for k, v in dev.items()})
     peak = dev["von_mises_stress"]["peak_ref"]
