@@ -68,12 +68,14 @@ def loading_to_transit_ratio(scene, ps) -> dict:
 
 def choose_mechanics(scene, ps) -> tuple[str, dict]:
     """'quasi_static' or 'dynamic' for ``time.mechanics``; auto: quasi-static when the
-    loading time exceeds ``numerics.quasi_static.auto_ratio`` (100) transit times."""
+    loading time exceeds ``numerics.quasi_static.auto_ratio`` (100) transit times and the
+    artificial viscosity (the relaxation's zero-energy-mode control) is on."""
     mode = scene.time.mechanics
     crit = loading_to_transit_ratio(scene, ps)
     crit["threshold"] = scene.numerics.quasi_static.auto_ratio
     if mode == "auto":
-        mode = "quasi_static" if crit["ratio"] > crit["threshold"] else "dynamic"
+        viscous = scene.numerics.beta1 > 0 or scene.numerics.beta2 > 0   # zero-energy-mode control
+        mode = "quasi_static" if crit["ratio"] > crit["threshold"] and viscous else "dynamic"
         crit["chosen_by"] = "auto"
     else:
         crit["chosen_by"] = "config"
@@ -320,12 +322,17 @@ def run_quasi_static(runner, st, times: list[float], on_output: Callable, on_pro
     solver.tick = on_tick
     heat_dt_max = runner.dt_fraction * runner.thermal_limit
     mech_idx = solver.idx
-    T_eq = st.T[mech_idx].copy()
-    t_eq = st.t
     heat_steps = 0
     macro = 0
-    solver.macro_step(st, 0.0)                # equilibrium of the initial state (held faces: a step load)
+    initial = False
+    T_eq, t_eq = None, st.t
     for k, t_out in enumerate(times):
+        if t_out > st.t and not initial:
+            # equilibrium of the initial state (held faces: a step load), after the t = 0 output
+            # (which shows the initial configuration, as the dynamic driver's does)
+            solver.macro_step(st, 0.0)
+            initial = True
+            T_eq, t_eq = st.T[mech_idx].copy(), st.t
         if t_out > st.t:
             span = t_out - st.t
             nsteps = max(1, int(math.ceil(span / heat_dt_max * (1 - 1e-12))))

@@ -321,6 +321,10 @@ class Scene(StrictModel):
                 raise ValueError("physics includes mechanical but every body is thermal-only")
             if self.time.integrator == "implicit":
                 raise ValueError("time.integrator implicit is for thermal-only scenes (particles static)")
+            if self.time.mechanics == "quasi_static" and self.numerics.beta1 == 0 and self.numerics.beta2 == 0:
+                raise ValueError("time.mechanics quasi_static needs the artificial viscosity (numerics.beta1 or "
+                                 "beta2 > 0): it is the relaxation's control of the zero-energy modes (without it "
+                                 "the relaxation does not converge); use time.mechanics: dynamic")
         for b in self.bodies:
             if b.physics is not None and "thermal" not in b.physics and "thermal" in self.physics:
                 raise ValueError(f"body '{b.name}': every body carries temperature; physics must include thermal")

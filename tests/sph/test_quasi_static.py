@@ -177,3 +177,15 @@ def test_reduced_bare_plate_quasi_static_vs_dynamic(tmp_path):
     assert dev["temperature"]["relative_to_peak"] < 0.01
     assert dev["thermal_stress"]["relative_to_peak"] < 0.01
     assert dev["displacement_x"]["relative_to_peak"] < 0.15
+
+
+def test_quasi_static_without_artificial_viscosity_is_refused_and_auto_stays_dynamic():
+    """Without viscosity the relaxation has no control of the zero-energy modes (a run with
+    beta1 = beta2 = 0 did not converge): refused when asked for, dynamic under auto."""
+    from mdsph.errors import ConfigError
+
+    with pytest.raises((ValueError, ConfigError), match="artificial viscosity"):
+        validate(Scene, strip(beta1=0.0, beta2=0.0), "<test>")
+    sc = validate(Scene, strip(mechanics="auto", beta1=0.0, beta2=0.0), "<test>")
+    mode, crit = choose_mechanics(sc, build_particles(sc))
+    assert mode == "dynamic" and crit["ratio"] > 100
