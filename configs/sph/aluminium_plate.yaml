@@ -4,8 +4,9 @@
 # (physical rho 2689.008, k 238.005), mass-scaled x100 as in the paper (rho 268,900.8,
 # k 23,800.5 W/mK: same diffusivity). T0 = 404 K (unstated in the paper; its 480 MPa hot
 # end under 3K alpha (T - T0) implies it; docs/insulation.md). Resolution dx = 5 mm from
-# the convergence check in docs/insulation.md. Default (fast) settings: mechanics with
-# inertia scaling x1e4 (docs/insulation.md measures every lever against the paper's scheme).
+# the convergence check in docs/insulation.md. Default settings: quasi-static mechanics
+# (time.mechanics: auto; docs/speed-accuracy.md); with time.mechanics=dynamic the explicit solver
+# with inertia scaling x1e4 (docs/insulation.md measures every lever against the paper's scheme).
 name: aluminium_plate
 dimension: 2
 resolution: {dx: 0.005, h_over_dx: 1.8}
