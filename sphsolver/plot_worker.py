@@ -15,8 +15,10 @@ import sys
 _worker = None   # [process, connection, jobs sent]
 
 
-def _serve(conn):  # pragma: no cover - runs in the child
+def _serve(conn, parent_end, parent_pid):  # pragma: no cover - runs in the child
     import signal
+
+    parent_end.close()          # else our copy keeps the pipe open when the parent dies (no EOF)
 
     signal.signal(signal.SIGTERM, signal.SIG_DFL)   # the parent's handlers raise; here: just stop
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C goes to the parent, which stops us
@@ -29,8 +31,11 @@ def _serve(conn):  # pragma: no cover - runs in the child
     errors = []
     while True:
         try:
+            while not conn.poll(1.0):
+                if os.getppid() != parent_pid:      # the parent died (SIGKILL): stop
+                    os._exit(0)
             job = conn.recv()
-        except EOFError:
+        except (EOFError, OSError):
             break
         if job is None:
             conn.send(errors)
@@ -60,7 +65,7 @@ def start() -> bool:
     try:
         ctx = mp.get_context("fork")
         parent, child = ctx.Pipe()
-        proc = ctx.Process(target=_serve, args=(child,), daemon=True, name="mdsph-plots")
+        proc = ctx.Process(target=_serve, args=(child, parent, os.getpid()), daemon=True, name="mdsph-plots")
         proc.start()
         child.close()
     except (OSError, ValueError):
