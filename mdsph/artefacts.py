@@ -8,6 +8,7 @@ Every stage writes ``summary.json`` into its output directory *last*; its presen
     config, config_path         the fully resolved config that made it
     inputs                      [{path, sha256, schema, schema_version}] of everything read
     wall_time_s, created        cost and date
+    provenance                  host, CPU, OS, Python and package versions, command line
     results                     the stage's key numbers
     files                       data files written next to it, with their sha256
 """
@@ -25,6 +26,7 @@ from typing import Any, Iterator
 
 from . import code_version
 from .errors import ArtefactError, OutputDirError
+from .provenance import provenance
 
 SUMMARY_NAME = "summary.json"
 
@@ -33,7 +35,7 @@ os.umask(_UMASK)
 
 #: current layout version of every artefact kind this code writes (bump on a breaking change)
 SCHEMA_VERSIONS: dict[str, int] = {
-    "mdsph.simulate": 1,
+    "mdsph.simulate": 2,     # 2: particles.h5 step = integration step, units, static fields as datasets
     "mdsph.equilibrate": 1,
     "mdsph.tensile": 1,
     "mdsph.bulk": 1,
@@ -42,9 +44,16 @@ SCHEMA_VERSIONS: dict[str, int] = {
     "mdsph.fit": 1,
     "mdsph.material_card": 1,
     "mdsph.fdm": 1,
-    "mdsph.checkpoint": 2,   # 2: separate heat neighbour list (nbr_h, cnt_h)
+    "mdsph.checkpoint": 3,   # 2: separate heat neighbour list (nbr_h, cnt_h); 3: particles.h5 layout 2
     "mdsph.insulation_report": 1,
     "mdsph.study": 1,
+}
+
+#: oldest layout version this code still reads, where it is not 1 (older files are refused with
+#: the reason, instead of being misread)
+MIN_READABLE: dict[str, tuple[int, str]] = {
+    "mdsph.simulate": (2, "its particles.h5 has the layout-1 H5MD (step = output index, static fields "
+                          "per frame, no units, field 'thermal_stress')"),
 }
 
 
@@ -189,6 +198,7 @@ def write_summary(out_dir: Path | str, *, schema: str, config: dict, config_path
         "wall_time_s": round(float(wall_time_s), 4),
         "results": results,
         "files": file_records,
+        "provenance": provenance(),
     }
     if extra:
         doc.update(extra)
@@ -227,9 +237,13 @@ def read_artefact(path: Path | str, expected_schema: str | tuple[str, ...],
         raise ArtefactError(f"{path}: artefact is of kind '{schema}', expected {' or '.join(expected)}")
     version = doc.get("schema_version")
     known = SCHEMA_VERSIONS.get(schema)
+    oldest, why = MIN_READABLE.get(schema, (1, ""))
+    if isinstance(version, int) and known is not None and 1 <= version < oldest:
+        raise ArtefactError(f"{path}: '{schema}' schema version {version} was written by an older mdsph: {why}; "
+                            f"this code reads versions {oldest}..{known} -- re-run that stage (with --force)")
     if not isinstance(version, int) or known is None or version > known or version < 1:
         raise ArtefactError(f"{path}: '{schema}' schema version {version!r} is not supported by this "
-                            f"code (supports 1..{known}); upgrade mdsph or re-run that stage")
+                            f"code (supports {oldest}..{known}); upgrade mdsph or re-run that stage")
     if require_complete and doc.get("status", "complete") != "complete":
         raise ArtefactError(f"{path}: artefact is from an unfinished run (status {doc.get('status')!r})")
     return doc

@@ -40,11 +40,11 @@ def _serve(conn, parent_end, parent_pid):  # pragma: no cover - runs in the chil
         if job is None:
             conn.send(errors)
             break
-        name, args = job
+        name, args, kwargs = job
         try:
             if plots is None:
                 raise err
-            getattr(plots, name)(*args)
+            getattr(plots, name)(*args, **kwargs)
         except Exception as exc:
             errors.append(f"{name}: {type(exc).__name__}: {exc}")
     conn.close()
@@ -74,18 +74,18 @@ def start() -> bool:
     return True
 
 
-def draw(name: str, *args) -> None:
+def draw(name: str, *args, **kwargs) -> None:
     global _worker
     if _worker is not None:
         try:
-            _worker[1].send((name, args))
-            _worker[2].append((name, args))
+            _worker[1].send((name, args, kwargs))
+            _worker[2].append((name, args, kwargs))
             return
         except (OSError, EOFError, BrokenPipeError):
             _stop()
     from . import plots
 
-    getattr(plots, name)(*args)
+    getattr(plots, name)(*args, **kwargs)
 
 
 def _stop():
@@ -122,8 +122,8 @@ def finish() -> None:
     if errors is None:                  # the worker died: draw everything here
         from . import plots
 
-        for name, args in jobs:
-            getattr(plots, name)(*args)
+        for name, args, kwargs in jobs:
+            getattr(plots, name)(*args, **kwargs)
         return
     if errors:
         raise RuntimeError("figures failed: " + "; ".join(errors))

@@ -15,23 +15,22 @@ from . import _threads
 from ._threads import set_threads
 from .cost import check_size, check_steps, estimate_particles
 from .coupled import CoupledRunner, energies, initial_state, mechanical_limit, run_coupled
-from .kernels.solid import von_mises
 from .particles import build_particles
 from .scene import Scene
-from .simulate import (SceneRun, _seconds_since_process_start, make_plots, material_inputs,
-                       probe_history, reference_errors)
+from .output import open_trajectory, read_first_frame, read_probe_history, read_series, stress_pairs
+from .run_record import (SceneRun, make_plots, material_inputs, reference_errors,
+                         seconds_since_process_start)
 from .thermal import output_schedule
 
-VOIGT = {1: [(0, 0), (1, 1), (2, 2)], 2: [(0, 0), (1, 1), (2, 2), (0, 1)],
-         3: [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]}
-
-
 def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
+    """The time-dependent fields of one output. ``stress`` is the mechanical (Cauchy) stress,
+    columns in ``output.STRESS_COMPONENTS[dim]`` order (VTK's); ``constrained_thermal_stress``
+    is -3 K alpha (T - T0), the stress a fully constrained body would carry (not the stress of
+    this run: compare ``stress`` / ``von_mises_stress``)."""
     dim = ps.dim
     sig = runner.sigma
-    comps = VOIGT[dim]
-    stress = np.stack([sig[:, a, b] for a, b in comps], axis=1)
-    vm = np.array([von_mises(st.S[i]) for i in range(ps.n)]) if ps.n < 2000 else _vm(st.S)
+    stress = np.stack([sig[:, a, b] for a, b in stress_pairs(dim)], axis=1)
+    vm = von_mises_field(st.S)
     return {
         "temperature": st.T.copy(),
         "displacement": st.x[:, :dim] - ps.x,
@@ -39,7 +38,7 @@ def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
         "density": st.rho.copy(),
         "stress": stress,
         "von_mises_stress": np.where(ps.mech, vm, 0.0),
-        "thermal_stress": runner.sigma_th.copy(),
+        "constrained_thermal_stress": runner.sigma_th.copy(),
         "thermal_strain": ps.alpha * (st.T - ps.T_ref),
         "pressure": runner.p.copy(),
         "plastic": st.plastic.copy(),
@@ -47,7 +46,9 @@ def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
     }
 
 
-def _vm(S):
+def von_mises_field(S: np.ndarray) -> np.ndarray:
+    """Equivalent stress sqrt(3/2 S:S) [Pa] of every particle's deviatoric stress S (n, 3, 3);
+    the same formula as the kernels' per-particle ``von_mises``."""
     return np.sqrt(1.5 * np.einsum("iab,iab->i", S, S))
 
 
@@ -80,17 +81,17 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,
                                         "laplacian": scene.numerics.laplacian,
                                         "physics": ",".join(scene.physics), "plane": plane},
-                   resume=resume, quiet=quiet)
-    static = {"initial_position": ps.x, "material_id": ps.material_id, "body_id": ps.body_id,
-              "fixed_temperature": ps.fixed.astype(np.int8), "mechanical": ps.mech.astype(np.int8),
-              "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume}
+                   resume=resume, quiet=quiet,
+                   static={"initial_position": ps.x, "material_id": ps.material_id, "body_id": ps.body_id,
+                           "fixed_temperature": ps.fixed.astype(np.int8), "mechanical": ps.mech.astype(np.int8),
+                           "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume})
 
     def on_output(k, t, state):
         v_sync = runner.synchronized_velocity(state)
         runner.stresses(state)
         fields = coupled_fields(ps, state, runner, v_sync)
         en = energies(ps, state, runner.mass, runner.p, runner.sigma_th, v_sync)
-        run.write_output(k, t, state.x[:, :ps.dim], fields, static,
+        run.write_output(k, state.step, t, state.x[:, :ps.dim], fields,
                          {"energy/kinetic": en["kinetic_J"], "energy/strain": en["strain_J"]})
 
     from .quasi_static import choose_mechanics
@@ -98,23 +99,25 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     governor = _threads.ThreadGovernor(threads, enabled=scene.numerics.threads is None)
 
     def progress(t):
-        bar.update(completed=t)
+        bar.update(completed=t, step=st.step)
         governor.update()
         signals.check()
 
     t_int0 = _time.perf_counter()
-    startup = _seconds_since_process_start()
+    startup = seconds_since_process_start()
     ok = interrupted = False
     try:
         with signals.deferred(), \
-                progress_bar(f"simulate {scene.name} (TMC-SPH)", total=float(scene.time.end), quiet=quiet) as bar:
+                progress_bar(f"simulate {scene.name} (TMC-SPH)", total=float(scene.time.end), quiet=quiet, unit="s",
+                             poll=lambda: {"completed": st.t, "step": st.step}) as bar:
             if mechanics == "quasi_static":
                 from .quasi_static import run_quasi_static
                 stats = run_quasi_static(runner, st, times, on_output, on_progress=progress,
                                          frames_written=len(run.frame_times), on_tick=governor.update)
             else:
                 stats = run_coupled(runner, st, times, dt_user, scene.numerics.cfl, scene.time.force_dt, on_output,
-                                    on_progress=progress, chunk=scene.numerics.chunk_steps, where=str(scene_path), resume=run.state,
+                                    on_progress=progress, chunk=scene.numerics.chunk_steps, where=str(scene_path),
+                                    resume=run.state,
                                     on_checkpoint=lambda meta, arrays, force: run.checkpoint(meta, arrays, force),
                                     frames_written=len(run.frame_times))
         ok = True
@@ -131,7 +134,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     t_int = _time.perf_counter() - t_int0
     run.verify(times)
     h5path = out_dir / "particles.h5"
-    hist = probe_history(h5path)
+    hist = read_probe_history(h5path)
     errors = reference_errors(scene, ps, hist)
     energy_log = read_energies(h5path)
     files = [h5path] + ([run.vtu.pvd] if run.vtu is not None else [])
@@ -180,28 +183,26 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
 
 
 def read_energies(h5path: Path) -> list[dict]:
-    import h5py
-
-    with h5py.File(h5path, "r") as f:
-        if "observables/energy" not in f:
-            return []
-        t = f["observables/energy/kinetic/time"][...]
-        kin = f["observables/energy/kinetic/value"][...]
-        stn = f["observables/energy/strain/value"][...]
+    """Kinetic and strain energy per output time, from particles.h5."""
+    t, kin = read_series(h5path, "observables/energy/kinetic")
+    _, stn = read_series(h5path, "observables/energy/strain")
     return [{"time": float(a), "kinetic_J": float(b), "strain_J": float(c)} for a, b, c in zip(t, kin, stn)]
 
 
 def field_snapshots(scene, h5path: Path, out_dir: Path) -> list[Path]:
-    """Displacement magnitude and temperature fields at each output time, particles drawn at
-    their initial positions (as the paper's figures)."""
-    import h5py
-
+    """Displacement magnitude fields at each output time, particles drawn at their initial
+    positions (as the paper's figures), each a square of its body's lattice spacing."""
     files = []
-    with h5py.File(h5path, "r") as f:
+    with open_trajectory(h5path) as f:
         part = f["particles/all"]
-        if "displacement" not in part or part["initial_position/value"].shape[-1] < 2:
+        if "displacement" not in part or part["initial_position"].shape[-1] < 2:
             return files
-        x0 = part["initial_position/value"][0]
+        x0 = read_first_frame(part, "initial_position")
+        dim = x0.shape[1]
+        from .plots import lattice_spacing
+
+        spacing = lattice_spacing(read_first_frame(part, "thermal_volume"), read_first_frame(part, "body_id"), dim) \
+            if "thermal_volume" in part else None
         times = part["displacement/time"][...]
         for k, t in enumerate(times):
             if t <= 0:
@@ -211,7 +212,8 @@ def field_snapshots(scene, h5path: Path, out_dir: Path) -> list[Path]:
             from . import plot_worker
 
             plot_worker.draw("field_snapshot", path, x0, np.linalg.norm(u, axis=1),
-                                 f"{scene.name}: |u| at t = {t:g} s (initial positions)", "displacement")
+                             f"{scene.name}: displacement magnitude |u| at t = {t:g} s (initial positions)",
+                             "displacement_magnitude", spacing=spacing)
             files.append(path)
     return files
 
@@ -231,7 +233,7 @@ def displacement_plots(scene, ps, probe_hist, out_dir: Path) -> list[Path]:
         path = pdir / f"{name}_displacement_x.png"
         from . import plot_worker
 
-        plot_worker.draw("probe_profiles", path, f"{scene.name}: u_x along '{name}' vs static alpha dT solution",
+        plot_worker.draw("probe_profiles", path, f"{scene.name}: u_x along '{name}' vs the static solution u = int alpha (T - T0) dx",
                              f"distance along {name} [m]", s, times, ux, ref, "displacement")
         files.append(path)
         # displacement field snapshots (particles at initial positions)

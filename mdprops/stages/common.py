@@ -1,17 +1,17 @@
 """Shared stage plumbing: reading the equilibrated state, HDF5/plot writing, results base."""
 from __future__ import annotations
 
-import json
 import shutil
 from pathlib import Path
-from typing import Any, Optional
+from typing import Optional
 
 import numpy as np
 from pydantic import Field
 
 from mdsph.artefacts import SCHEMA_VERSIONS, atomic_path, input_record, read_artefact, sha256_file
-from mdsph.config import StrictModel, validate
+from mdsph.config import InputPathField, StrictModel, validate
 from mdsph.errors import ArtefactError
+
 
 from ..forcefield import LennardJones, ReaxFF
 from ..settings import RunSettings
@@ -20,7 +20,7 @@ from ..settings import RunSettings
 class StageBase(StrictModel):
     name: str = Field(..., description="run name (used in plots)")
     smoke: bool = Field(False, description="reduced smoke config (results not physical)")
-    input: str = Field(..., description="output directory (or summary.json) of the equilibrate stage")
+    input: str = InputPathField(..., description="output directory (or summary.json) of the equilibrate stage")
     timestep_s: float = Field(1e-16, gt=0, description="MD time step (paper: 0.1 fs)")
     thermo_every: int = Field(100, ge=1, description="thermo output interval (steps)")
     run: RunSettings = Field(default_factory=RunSettings)
@@ -101,6 +101,7 @@ def figure():
     import matplotlib
 
     matplotlib.use("Agg")
+    matplotlib.rcParams["axes.formatter.useoffset"] = False   # absolute tick labels, no "+2.471e1" offset
     import matplotlib.pyplot as plt
 
     return plt.subplots(figsize=(6.4, 4.2))
@@ -110,28 +111,6 @@ def read_info(path: Path) -> dict[str, float]:
     """The ``print ... file`` info line written by our scripts."""
     parts = Path(path).read_text().split()
     return {parts[i]: float(parts[i + 1]) for i in range(0, len(parts) - 1, 2)}
-
-
-def task_done(workdir: Path, script: Optional[str] = None, name: str = "run") -> Optional[dict]:
-    """The done marker of a finished independent run, or None. With ``script``, a finished run is
-    only reused when it was made by exactly that input (a changed config reruns it)."""
-    p = Path(workdir) / "done.json"
-    if script is not None:
-        inp = Path(workdir) / f"{name}.in"
-        if not inp.exists() or inp.read_text() != script:
-            return None
-    if p.exists():
-        try:
-            return json.loads(p.read_text())
-        except ValueError:
-            return None
-    return None
-
-
-def mark_done(workdir: Path, info: dict[str, Any]) -> None:
-    from mdsph.artefacts import atomic_write_json
-
-    atomic_write_json(Path(workdir) / "done.json", info)
 
 
 def data_box(path: Path) -> tuple[float, float, float]:
