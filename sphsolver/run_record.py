@@ -187,10 +187,11 @@ def make_plots(scene: Scene, ps: ParticleSet, probe_hist: dict, out_dir: Path) -
                 if all(field in r for r in refs):
                     ref = [r[field] for r in refs]
             path = pdir / f"{name}_{field}.png"
-            from . import plots  # matplotlib only when plotting (start-up time)
+            from . import plot_worker  # matplotlib only in the plotting worker (start-up time)
+            from .plot_labels import LABELS
 
-            label = plots.LABELS.get(field, (field,))[0]
-            plots.probe_profiles(path, f"{scene.name}: {label} along '{name}'",
-                                 f"distance along {name} [m]", s, times, vals, ref, field)
+            label = LABELS.get(field, (field,))[0]
+            plot_worker.draw("probe_profiles", path, f"{scene.name}: {label} along '{name}'",
+                             f"distance along {name} [m]", s, times, vals, ref, field)
             files.append(path)
     return files

@@ -27,7 +27,7 @@ from .particles import ParticleSet, build_particles
 from .run_record import (SceneRun, make_plots, material_inputs, reference_errors,
                          seconds_since_process_start)
 from .scene import Scene
-from .thermal import build_thermal_operator, check_state, output_schedule, run_implicit
+from .thermal import check_state, output_schedule, run_implicit
 
 
 def derived_fields(ps: ParticleSet, T: np.ndarray) -> dict[str, np.ndarray]:
@@ -56,13 +56,13 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         check_steps(scene, float(scene.time.dt), estimate_particles(scene), "the given", scene_path)
     ps = build_particles(scene, scene_path)
     t_build0 = _time.perf_counter()
-    op = build_thermal_operator(ps, scene.heat_sources, scene.numerics.laplacian)
+    from .operator_cache import thermal_operator_with_limit   # built once per particle set, then cached
+    op, limit, limit_method = thermal_operator_with_limit(ps, scene.heat_sources, scene.numerics.laplacian)
     bcs = build_boundary_conditions(scene, ps, str(scene_path or "<scene>"))  # None: no surface heat/tables
     t_build = _time.perf_counter() - t_build0
     times = output_schedule(scene.time.end, scene.time.outputs)
 
     # --- time step
-    limit, limit_method = op.stability_limit()
     if bcs is not None and bcs.max_loss_rate(op.heat_capacity) > 0:
         limit, limit_method = bcs.stability_limit(limit, op.heat_capacity), limit_method + "+surface_losses"
     paper_limit = float(np.min(1.5 * ps.rho * ps.c * ps.h ** 2 / ps.k))  # paper Eq. (Thermal_time_integration) as printed
@@ -93,6 +93,8 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         up, down = bcs.heating_rates(op.heat_capacity)
         src_rate = (src_rate[0] + up, src_rate[1] + down)
 
+    from . import plot_worker
+    plot_worker.start()     # matplotlib loads in a forked worker while the run goes (before any file is open)
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,
                                         "laplacian": scene.numerics.laplacian, "integrator": tc.integrator},
                    resume=resume and tc.integrator == "explicit", quiet=quiet,
@@ -156,6 +158,8 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         raise ki from None
     finally:
         # keep what was written (last good outputs) even when the run went unstable
+        if not ok:
+            plot_worker.abandon()
         run.close(ok, interrupted)
     t_int = _time.perf_counter() - t_int0
     run.verify(times)
@@ -167,6 +171,7 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     if run.vtu is not None:
         files.append(run.vtu.pvd)
     files += make_plots(scene, ps, hist, out_dir)
+    plot_worker.finish()
     steps = stats["steps"]
     results = {
         "particles": ps.n,

@@ -20,7 +20,7 @@ from .scene import Scene
 from .output import open_trajectory, read_first_frame, read_probe_history, read_series, stress_pairs
 from .run_record import (SceneRun, make_plots, material_inputs, reference_errors,
                          seconds_since_process_start)
-from .thermal import build_thermal_operator, output_schedule
+from .thermal import output_schedule
 
 def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
     """The time-dependent fields of one output. ``stress`` is the mechanical (Cauchy) stress,
@@ -63,8 +63,8 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     ps = build_particles(scene, scene_path)
     times = output_schedule(scene.time.end, scene.time.outputs)
     # thermal limit from the static operator of the initial configuration
-    op = build_thermal_operator(ps, scene.heat_sources, scene.numerics.laplacian)
-    th_limit, th_method = op.stability_limit()
+    from .operator_cache import thermal_operator_with_limit
+    op, th_limit, th_method = thermal_operator_with_limit(ps, scene.heat_sources, scene.numerics.laplacian)
     g = np.zeros(3)
     if scene.body_force is not None:
         g[:ps.dim] = scene.body_force
@@ -76,6 +76,8 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
                     "the mechanical (CFL)", scene_path)
     dt_user = None if scene.time.dt == "auto" else float(scene.time.dt)
     plane = "plane strain" if ps.dim == 2 else ("uniaxial strain" if ps.dim == 1 else "3D")
+    from . import plot_worker
+    plot_worker.start()     # matplotlib loads in a forked worker while the run goes (before any file is open)
     run = SceneRun(scene, ps, out_dir, {"scene": scene.name, "dx": ps.dx, "h": ps.h, "dimension": ps.dim,
                                         "laplacian": scene.numerics.laplacian,
                                         "physics": ",".join(scene.physics), "plane": plane},
@@ -92,6 +94,15 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         run.write_output(k, state.step, t, state.x[:, :ps.dim], fields,
                          {"energy/kinetic": en["kinetic_J"], "energy/strain": en["strain_J"]})
 
+    from .quasi_static import choose_mechanics
+    mechanics, criterion = choose_mechanics(scene, ps)
+    governor = _threads.ThreadGovernor(threads, enabled=scene.numerics.threads is None)
+
+    def progress(t):
+        bar.update(completed=t, step=st.step)
+        governor.update()
+        signals.check()
+
     t_int0 = _time.perf_counter()
     startup = seconds_since_process_start()
     ok = interrupted = False
@@ -99,11 +110,16 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         with signals.deferred(), \
                 progress_bar(f"simulate {scene.name} (TMC-SPH)", total=float(scene.time.end), quiet=quiet, unit="s",
                              poll=lambda: {"completed": st.t, "step": st.step}) as bar:
-            stats = run_coupled(runner, st, times, dt_user, scene.numerics.cfl, scene.time.force_dt, on_output,
-                                on_progress=lambda t: (bar.update(completed=t, step=st.step), signals.check()), chunk=scene.numerics.chunk_steps,
-                                where=str(scene_path), resume=run.state,
-                                on_checkpoint=lambda meta, arrays, force: run.checkpoint(meta, arrays, force),
-                                frames_written=len(run.frame_times))
+            if mechanics == "quasi_static":
+                from .quasi_static import run_quasi_static
+                stats = run_quasi_static(runner, st, times, on_output, on_progress=progress,
+                                         frames_written=len(run.frame_times), on_tick=governor.update)
+            else:
+                stats = run_coupled(runner, st, times, dt_user, scene.numerics.cfl, scene.time.force_dt, on_output,
+                                    on_progress=progress, chunk=scene.numerics.chunk_steps, where=str(scene_path),
+                                    resume=run.state,
+                                    on_checkpoint=lambda meta, arrays, force: run.checkpoint(meta, arrays, force),
+                                    frames_written=len(run.frame_times))
         ok = True
     except (KeyboardInterrupt, SystemError) as exc:
         ki = as_interrupt(exc)
@@ -112,6 +128,8 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         interrupted = True
         raise ki from None
     finally:
+        if not ok:
+            plot_worker.abandon()
         run.close(ok, interrupted)
     t_int = _time.perf_counter() - t_int0
     run.verify(times)
@@ -124,6 +142,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     files += displacement_plots(scene, ps, hist, out_dir)
     if scene.analysis.field_snapshots:
         files += field_snapshots(scene, h5path, out_dir)
+    plot_worker.finish()
     steps = stats["steps"]
     ratios = [e["kinetic_J"] / e["strain_J"] for e in energy_log if e["strain_J"] > 0]
     results = {
@@ -131,7 +150,10 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         "mechanical_particles": int(np.count_nonzero(ps.mech)),
         "threads": threads,
         "thread_wait_policy": _threads.WAIT_POLICY,
+        "thread_governor": governor.stats(),
         "physics": scene.physics,
+        "mechanics": mechanics,
+        "mechanics_criterion": criterion,
         "plane": plane,
         "laplacian": scene.numerics.laplacian,
         "mass_scaling": ps.mass_scaling,
@@ -187,11 +209,11 @@ def field_snapshots(scene, h5path: Path, out_dir: Path) -> list[Path]:
                 continue
             u = part["displacement/value"][k]
             path = out_dir / "plots" / f"displacement_field_{k:03d}.png"
-            from . import plots
+            from . import plot_worker
 
-            plots.field_snapshot(path, x0, np.linalg.norm(u, axis=1),
-                                 f"{scene.name}: displacement magnitude |u| at t = {t:g} s (initial positions)",
-                                 "displacement_magnitude", spacing=spacing)
+            plot_worker.draw("field_snapshot", path, x0, np.linalg.norm(u, axis=1),
+                             f"{scene.name}: displacement magnitude |u| at t = {t:g} s (initial positions)",
+                             "displacement_magnitude", spacing=spacing)
             files.append(path)
     return files
 
@@ -209,9 +231,9 @@ def displacement_plots(scene, ps, probe_hist, out_dir: Path) -> list[Path]:
         ux = [f["displacement"][:, 0] for _, f in hist]
         ref = [static_thermal_displacement(ps, idx, f["thermal_strain"]) for _, f in hist]
         path = pdir / f"{name}_displacement_x.png"
-        from . import plots
+        from . import plot_worker
 
-        plots.probe_profiles(path, f"{scene.name}: u_x along '{name}' vs the static solution u = int alpha (T - T0) dx",
+        plot_worker.draw("probe_profiles", path, f"{scene.name}: u_x along '{name}' vs the static solution u = int alpha (T - T0) dx",
                              f"distance along {name} [m]", s, times, ux, ref, "displacement")
         files.append(path)
         # displacement field snapshots (particles at initial positions)
