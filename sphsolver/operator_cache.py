@@ -5,8 +5,9 @@ eigenvalue estimate of its stability limit cost seconds on a 25k-particle scene 
 same for every run of the same particles: the cache keys them by a SHA-256 of everything the
 operator is built from (positions, supports, held flags, k, rho, c, volumes, cell extents,
 scheme, heat sources, the builder's source files) and stores plain arrays (``.npz``, no
-pickle). Location: ``$MDSPH_CACHE_DIR`` or ``~/.cache/mdsph``; ``MDSPH_CACHE_DIR=off`` disables
-it. A damaged or unreadable entry is rebuilt; a failed write only loses the cache.
+pickle). **Opt-in**: only where ``$MDSPH_CACHE_DIR`` names a directory (``off`` or unset: no cache),
+because a run writes nothing outside its ``--out`` unless asked to (docs/reliability.md). A
+damaged or unreadable entry is rebuilt; a failed write only loses the cache.
 """
 from __future__ import annotations
 
@@ -23,9 +24,9 @@ ARRAYS = ("nbr", "cnt", "a", "src", "fixed", "heat_capacity", "volume", "held_ro
 
 def cache_dir() -> Path | None:
     env = os.environ.get("MDSPH_CACHE_DIR")
-    if env is not None and env.lower() in ("off", "none", "0", ""):
+    if env is None or env.lower() in ("off", "none", "0", ""):
         return None
-    return Path(env) if env else Path.home() / ".cache" / "mdsph" / "operators"
+    return Path(env) if env else None
 
 
 def _code_digest() -> bytes:
