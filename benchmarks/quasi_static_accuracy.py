@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT))
 
 from sphsolver.compare_runs import probe_deviation  # noqa: E402
 
-SHOWN = ("temperature", "thermal_stress", "von_mises_stress", "stress_xx", "stress_yy", "stress_zz",
+SHOWN = ("temperature", "constrained_thermal_stress", "von_mises_stress", "stress_xx", "stress_yy", "stress_zz",
          "displacement_x")
 
 

@@ -7,15 +7,16 @@ from pathlib import Path
 
 import numpy as np
 
-FIELDS = {"temperature": None, "thermal_stress": None, "von_mises_stress": None,
+FIELDS = {"temperature": None, "constrained_thermal_stress": None, "von_mises_stress": None,
           "stress_xx": ("stress", 0), "stress_yy": ("stress", 1), "stress_zz": ("stress", 2),
           "stress_xy": ("stress", 3), "displacement_x": ("displacement", 0)}
+#: stress columns are in output.STRESS_COMPONENTS order (VTK's; 2D: xx yy zz xy)
 
 
 def _probe(h5: Path, probe: str) -> tuple[np.ndarray, dict]:
-    import h5py
+    from .output import open_trajectory
 
-    with h5py.File(h5, "r") as f:
+    with open_trajectory(h5) as f:
         g = f[f"observables/probes/{probe}"]
         t = g["temperature/time"][...]
         data = {}

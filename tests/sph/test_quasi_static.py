@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from mdsph.config import validate
+from sphsolver.output import read_first_frame
 from sphsolver.particles import build_particles
 from sphsolver.quasi_static import choose_mechanics
 from sphsolver.scene import Scene
@@ -43,7 +44,8 @@ def run(d):
     res = run_scene(validate(Scene, d, "<test>"), out, quiet=True)["results"]
     with h5py.File(out / "particles.h5") as f:
         part = f["particles/all"]
-        fields = {k: part[f"{k}/value"][-1] for k in ("initial_position", "displacement", "stress", "temperature")}
+        fields = {k: part[f"{k}/value"][-1] for k in ("displacement", "stress", "temperature")}
+        fields["initial_position"] = read_first_frame(part, "initial_position")
     return res, fields
 
 
@@ -175,7 +177,7 @@ def test_reduced_bare_plate_quasi_static_vs_dynamic(tmp_path):
     dev = probe_deviation(runs["quasi_static"], runs["dynamic"])
     print({k: round(v["relative_to_peak"], 4) for k, v in dev.items()})
     assert dev["temperature"]["relative_to_peak"] < 0.01
-    assert dev["thermal_stress"]["relative_to_peak"] < 0.01
+    assert dev["constrained_thermal_stress"]["relative_to_peak"] < 0.01
     assert dev["displacement_x"]["relative_to_peak"] < 0.15
 
 
