@@ -248,6 +248,25 @@ def exclusive_create(path: Path | str) -> Path:
     return path
 
 
+#: lock fds this process holds; a forked child closes its copies at once (register_at_fork), so
+#: a helper process (the plot worker, a process pool) that outlives a killed run never keeps
+#: its output directory locked (a flock lasts while any copy of the descriptor is open)
+_HELD_LOCK_FDS: set[int] = set()
+
+
+def _close_lock_fds_in_child() -> None:  # pragma: no cover - runs in forked children
+    for fd in list(_HELD_LOCK_FDS):
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+    _HELD_LOCK_FDS.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_close_lock_fds_in_child)
+
+
 class OutDirLock:
     """Advisory exclusive lock on ``OUT/.mdsph.lock`` (``fcntl.flock``) for the length of a run."""
 
@@ -280,6 +299,7 @@ class OutDirLock:
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         self.fd = fd
+        _HELD_LOCK_FDS.add(fd)
         return self
 
     def release(self) -> None:
@@ -290,6 +310,7 @@ class OutDirLock:
                 os.ftruncate(self.fd, 0)
                 fcntl.flock(self.fd, fcntl.LOCK_UN)
             finally:
+                _HELD_LOCK_FDS.discard(self.fd)
                 os.close(self.fd)
                 self.fd = None
 

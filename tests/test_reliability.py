@@ -242,3 +242,34 @@ def test_full_disk_keeps_the_previous_run(finished, tmp_path):
     after = _tree(out)
     after.pop(".mdsph.lock", None), before.pop(".mdsph.lock", None)
     assert after == before
+
+
+def test_a_forked_child_does_not_keep_the_output_lock(tmp_path):
+    """A process forked during a run (the plot worker, a process pool) must not hold the output
+    directory's lock once the run is gone: found as 'another mdsph run is writing' right after a
+    killed run, while its plot worker was still importing matplotlib."""
+    import os
+    import time
+
+    from mdsph.errors import LockedError
+    from mdsph.safeio import OutDirLock
+
+    lock = OutDirLock(tmp_path).acquire()
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:                      # the child outlives the lock holder for a while
+        os.close(r)
+        os.write(w, b"x")
+        time.sleep(3)
+        os._exit(0)
+    os.close(w)
+    os.read(r, 1)
+    os.close(r)
+    try:
+        with pytest.raises(LockedError):          # still held by this process
+            OutDirLock(tmp_path).acquire()
+        os.close(lock.fd)                          # the run dies (SIGKILL: no unlock, fds closed) ...
+        lock.fd = None
+        OutDirLock(tmp_path).acquire().release()   # ... and the child's copy does not hold it
+    finally:
+        os.waitpid(pid, 0)
