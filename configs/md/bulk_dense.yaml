@@ -5,7 +5,7 @@
 # The paper's triaxial 5e9 /s to +2.5% volume (6,612 steps per seed), 3 seeds.
 name: bulk_dense
 smoke: false
-input: ../../runs/equilibrate/dense_2x2x2_cycle2
+input: ../../docs/results/md/dense_2x2x2_cycle2   # the committed dense state (docs/results/md/README.md)
 seeds: [101, 202, 303]
 temperature_K: 300
 strain_rate_per_s: 5.0e9

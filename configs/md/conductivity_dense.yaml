@@ -8,7 +8,7 @@
 # points per half-profile fit with one bin excluded beside each exchange slab).
 name: conductivity_dense
 smoke: false
-input: ../../runs/equilibrate/dense_2x2x2_cycle2
+input: ../../docs/results/md/dense_2x2x2_cycle2   # the committed dense state (docs/results/md/README.md)
 temperature_K: 300
 npt: {enabled: true, steps: 1000, pressure_Pa: 101325.0, pdamp_s: 2.5e-13}
 equilibration_steps: 1000

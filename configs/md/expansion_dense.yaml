@@ -7,7 +7,7 @@
 # Four points (with T0) are the fewest the quadratic L(T) fit takes.
 name: expansion_dense
 smoke: false
-input: ../../runs/equilibrate/dense_2x2x2_cycle2
+input: ../../docs/results/md/dense_2x2x2_cycle2   # the committed dense state (docs/results/md/README.md)
 reference_temperature_K: 300
 pressure_Pa: 101325
 temperatures_K: [350, 375, 400]

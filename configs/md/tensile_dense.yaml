@@ -6,7 +6,7 @@
 # nph, no thermostat as the paper's NVE), one seed to 4% strain (32,000 steps).
 name: tensile_dense
 smoke: false
-input: ../../runs/equilibrate/dense_2x2x2_cycle2
+input: ../../docs/results/md/dense_2x2x2_cycle2   # the committed dense state (docs/results/md/README.md)
 seeds: [101]
 temperature_K: 300
 strain_rate_per_s: 5.0e9
