@@ -21,6 +21,7 @@ from mdsph.errors import ConfigError
 from .kernels.boundary_flux import (KIND_CONVECTION, KIND_HEAT_FLUX, KIND_RADIATION, STEFAN_BOLTZMANN,
                                     apply_held_temperatures, explicit_heat_steps_surface, surface_heat_linearised,
                                     surface_heat_power)
+from .thermal import theta_steps
 from .time_tables import series_table, series_value  # noqa: F401  (series_value: re-exported)
 
 KINDS = {"heat_flux": KIND_HEAT_FLUX, "convection": KIND_CONVECTION, "radiation": KIND_RADIATION}
@@ -325,29 +326,7 @@ def run_implicit_bc(op, bcs: ThermalBoundaryConditions, T: np.ndarray, times: li
             ledger["boundary_J"] += p_s
         return T1
 
-    steps = 0
-    t = 0.0
-    started = False
-    theta = 0.5 if scheme == "crank_nicolson" else 1.0
-    for k, t_out in enumerate(times):
-        if t_out > t:
-            span = t_out - t
-            nsteps = int(np.ceil(span / dt * (1 - 1e-12))) if dt is not None else steps_per_output
-            h = span / nsteps
-            for s in range(nsteps):
-                ts = t + s * h
-                if not started and theta == 0.5:
-                    for q in range(4):
-                        T = advance(T, ts + q * h / 4, h / 4, 1.0)
-                    started = True
-                else:
-                    T = advance(T, ts, h, theta)
-                steps += 1
-                if check is not None:
-                    check(T, steps, ts + h)
-                if on_progress is not None:
-                    on_progress(ts + h)
-            t = t_out
-        on_output(k, t_out, T)
+    steps, T = theta_steps(T, times, scheme=scheme, dt=dt, steps_per_output=steps_per_output, advance=advance,
+                           on_output=on_output, check=check, on_progress=on_progress, ceil_tol=1e-12)
     return {"steps": steps, "factorisations": len(cache), "T": T}
 

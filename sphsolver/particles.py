@@ -194,22 +194,15 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
             meshes[b_i] = load_body_mesh(body.mesh, dim, scene_path, f"bodies.{b_i}.mesh")
             pts = fill_mesh_body(meshes[b_i], dx_b, where, f"bodies.{b_i}.mesh", body.name,
                                  body.exclude_upper)
-            xs.append(pts)
-            n = pts.shape[0]
-            dxs.append(np.full(n, dx_b))
-            bid.append(np.full(n, b_i))
-            mid.append(np.full(n, mat_names.index(body.material)))
-            tinit.append(np.full(n, body.initial_temperature))
-            tref.append(np.full(n, body.reference_temperature or body.initial_temperature))
-            continue
-        flat = [ax for ax, lo, hi in zip("xyz", body.box.lower, body.box.upper) if hi - lo < dx_b * (1 - 1e-6)]
-        if flat:
-            raise ConfigError(f"{where}: key 'bodies.{b_i}.box': body '{body.name}' is thinner than one particle "
-                              f"spacing along {', '.join(flat)} (lower {body.box.lower}, upper {body.box.upper}, "
-                              f"dx {dx_b:g}); a body needs at least two particles along every axis")
-        pts = _lattice(body.box.lower, body.box.upper, dx_b, body.exclude_upper)
-        if pts.shape[0] == 0:
-            raise ConfigError(f"{where}: key 'bodies.{b_i}.box': body '{body.name}' holds no particle")
+        else:
+            flat = [ax for ax, lo, hi in zip("xyz", body.box.lower, body.box.upper) if hi - lo < dx_b * (1 - 1e-6)]
+            if flat:
+                raise ConfigError(f"{where}: key 'bodies.{b_i}.box': body '{body.name}' is thinner than one particle "
+                                  f"spacing along {', '.join(flat)} (lower {body.box.lower}, upper {body.box.upper}, "
+                                  f"dx {dx_b:g}); a body needs at least two particles along every axis")
+            pts = _lattice(body.box.lower, body.box.upper, dx_b, body.exclude_upper)
+            if pts.shape[0] == 0:
+                raise ConfigError(f"{where}: key 'bodies.{b_i}.box': body '{body.name}' holds no particle")
         xs.append(pts)
         n = pts.shape[0]
         dxs.append(np.full(n, dx_b))

@@ -188,6 +188,21 @@ def run_implicit(op: ThermalOperator, T: np.ndarray, times: list[float], *, sche
                 theta * op.boundary_power(T_new) + (1.0 - theta) * op.boundary_power(T))
         return T_new
 
+    steps, T = theta_steps(T, times, scheme=scheme, dt=dt, steps_per_output=steps_per_output,
+                           advance=lambda T_, t_, h, theta: advance(T_, h, theta), on_output=on_output,
+                           check=lambda T_, k, t_: check_state(T_, k, t_, x, bounds), on_progress=on_progress)
+    return {"steps": steps, "factorisations": len(cache), "T": T}
+
+
+def theta_steps(T: np.ndarray, times: list[float], *, scheme: str, dt: float | None, steps_per_output: int,
+                advance: Callable[[np.ndarray, float, float, float], np.ndarray],
+                on_output: Callable[[int, float, np.ndarray], None],
+                check: Callable[[np.ndarray, int, float], None] | None = None,
+                on_progress: Callable[[float], None] | None = None, ceil_tol: float = 0.0) -> tuple[int, np.ndarray]:
+    """The time loop of the theta-scheme drivers: between outputs, ceil(span / dt) equal steps
+    (or ``steps_per_output``); Crank-Nicolson (theta = 1/2) starts with four backward-Euler
+    quarter steps (Rannacher) so a temperature jump at t = 0 leaves no undamped oscillation.
+    ``advance(T, t_start, h, theta)`` makes one step. Returns (steps, T)."""
     steps = 0
     t = 0.0
     started = False
@@ -195,19 +210,21 @@ def run_implicit(op: ThermalOperator, T: np.ndarray, times: list[float], *, sche
     for k, t_out in enumerate(times):
         if t_out > t:
             span = t_out - t
-            nsteps = int(np.ceil(span / dt)) if dt is not None else steps_per_output
+            nsteps = int(np.ceil(span / dt * (1 - ceil_tol))) if dt is not None else steps_per_output
             h = span / nsteps
             for s in range(nsteps):
+                ts = t + s * h
                 if not started and theta == 0.5:
-                    for _ in range(4):
-                        T = advance(T, h / 4, 1.0)
+                    for q in range(4):
+                        T = advance(T, ts + q * h / 4, h / 4, 1.0)
                     started = True
                 else:
-                    T = advance(T, h, theta)
+                    T = advance(T, ts, h, theta)
                 steps += 1
-                check_state(T, steps, t + (s + 1) * h, x, bounds)
+                if check is not None:
+                    check(T, steps, t + (s + 1) * h)
                 if on_progress is not None:
                     on_progress(t + (s + 1) * h)
             t = t_out
         on_output(k, t_out, T)
-    return {"steps": steps, "factorisations": len(cache), "T": T}
+    return steps, T
