@@ -330,7 +330,7 @@ def resolve_input_path(value: Path | str, config_path: Path | str | None, *, fro
                       f"relative to the working directory (legacy; write it relative to the config file: "
                       f"docs/architecture.md, the path rule)", highlight=False, soft_wrap=True)
         return Path.cwd() / p
-    return beside
+    return beside if beside.is_absolute() else Path.cwd() / beside   # absolute: resolving again is a no-op
 
 
 def resolve_input_paths(cfg: BaseModel, config_path: Path | str | None, override_keys: list[str] = ()) -> None:

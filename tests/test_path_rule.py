@@ -98,3 +98,18 @@ def test_every_stage_marks_its_input_paths(stage, key):
             node = subs[0]
     assert (field.json_schema_extra or {}).get("path_rule"), (stage, key)
     assert "relative to the config file" in field.description
+
+
+def test_a_resolved_path_resolves_to_itself_without_a_note(tmp_path, monkeypatch, capsys):
+    """load_config resolves once; a driver that applies the rule again (particles, fdm) must get
+    the same file and print nothing (a relative config path once gave a spurious legacy note)."""
+    from mdsph.config import resolve_input_path
+
+    (tmp_path / "cfg").mkdir()
+    (tmp_path / "cards").mkdir()
+    (tmp_path / "cards" / "al.json").write_text("{}")
+    monkeypatch.chdir(tmp_path)
+    first = resolve_input_path("../cards/al.json", Path("cfg") / "scene.yaml")
+    assert first.is_absolute() and first.resolve() == (tmp_path / "cards" / "al.json").resolve()
+    assert resolve_input_path(first, Path("cfg") / "scene.yaml") == first
+    assert "note" not in capsys.readouterr().err
