@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -130,6 +131,33 @@ def _wipe(wd: Path, name: str) -> None:
     shutil.rmtree(wd / "ckpt", ignore_errors=True)
 
 
+def supersede_stale_run(wd: Path, name: str, new_input: str) -> Optional[str]:
+    """Before a fresh start whose input differs from the one in ``wd``: move the old run's input,
+    parts, chain record and checkpoints to ``wd/superseded/<UTC time>/`` (never delete them
+    silently: a changed path spelling or an edited config must not cost hours of MD unseen) and
+    return a warning naming the first line that differs; None when nothing was there."""
+    inp = wd / f"{name}.in"
+    if not inp.exists():
+        return None
+    old = inp.read_text()
+    if old == new_input:
+        return None
+    moved = [p for p in list(wd.glob(f"{name}.p*.*")) + [inp, wd / "chain.json", wd / "done.json",
+                                                          wd / f"{name}.step", wd / "ckpt"] if p.exists()]
+    dest = wd / "superseded" / time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    dest.mkdir(parents=True, exist_ok=True)
+    for p in moved:
+        shutil.move(str(p), str(dest / p.name))
+    ckpts = sorted((dest / "ckpt").glob("*.restart")) if (dest / "ckpt").is_dir() else []
+    a, b = old.splitlines(), new_input.splitlines()
+    line = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), min(len(a), len(b)))
+    was = a[line] if line < len(a) else "<end of input>"
+    now = b[line] if line < len(b) else "<end of input>"
+    return (f"{wd}: the LAMMPS input differs from the one the earlier run there used (line {line + 1}: "
+            f"was {was!r}, now {now!r}); starting afresh. The earlier run ({len(ckpts)} checkpoint(s)) "
+            f"is kept in {dest}")
+
+
 def identity(run: ChainedRun) -> str:
     return run.script.replace(TIMER_MARK + "\n", "")
 
@@ -147,6 +175,9 @@ def run_part(run: ChainedRun, on_step: Optional[Callable[[int], None]] = None, d
         return str(wd)
     inp = wd / f"{run.name}.in"
     if not inp.exists() or inp.read_text() != base:
+        note = supersede_stale_run(wd, run.name, base)
+        if note:
+            print(f"mdsph: warning: {note}", file=sys.stderr, flush=True)
         _wipe(wd, run.name)
         atomic_write_text(inp, base)
     settings = RunSettings.model_validate(run.settings)

@@ -7,6 +7,7 @@ per cluster core, times ``parallel_efficiency``); nothing here is measured on a 
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
@@ -54,7 +55,7 @@ class _PlaceholderState:
         self.sha256 = "(not yet run)"
 
     def header(self) -> str:
-        return f"# mdsph: from {self.data} sha256 {self.sha256}\n"
+        return f"# mdsph: from {Path(os.path.normpath(self.data))} sha256 {self.sha256}\n"
 
 
 def _state(cfg, atoms: Optional[int], notes: list[str]):

@@ -1,6 +1,7 @@
 """Shared stage plumbing: reading the equilibrated state, HDF5/plot writing, results base."""
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 from typing import Optional
@@ -67,7 +68,7 @@ class EquilibratedState:
     def header(self) -> str:
         """First line of every input made from this state (LAMMPS comment): ties a finished run
         in the work dir to the exact equilibrated state, so resume never reuses a stale run."""
-        return f"# mdsph: from {self.data} sha256 {self.sha256}\n"
+        return f"# mdsph: from {Path(os.path.normpath(self.data))} sha256 {self.sha256}\n"
 
     def inputs(self) -> list[dict]:
         recs = [input_record(self.dir / "summary.json", "mdsph.equilibrate", SCHEMA_VERSIONS["mdsph.equilibrate"]),

@@ -274,3 +274,26 @@ def test_conductivity_npt_phase_chains_and_hands_over(tmp_path):
     assert "reset_timestep 0" in eq_in and "velocity" not in eq_in
     npt = s["results"]["npt"]
     assert npt["enabled"] and npt["steps"] == 10000 and s["results"]["kappa_blocks_used"] == 2
+
+
+def test_a_changed_input_keeps_the_earlier_run_and_says_why(tmp_path):
+    """A fresh start over a work dir whose input differs (an edited config, a path spelled
+    another way) must not delete the earlier checkpoints unseen: they move to superseded/ and
+    the warning names the first differing line. (Found when a path-spelling change wiped a
+    2,000-step tensile run without a word.)"""
+    from mdprops.chain import supersede_stale_run
+
+    wd = tmp_path / "seed_1"
+    (wd / "ckpt").mkdir(parents=True)
+    (wd / "run.in").write_text("# from a/../b.data\nrun 100\n")
+    (wd / "run.p0.log").write_text("log")
+    (wd / "chain.json").write_text("[]")
+    (wd / "ckpt" / "run.1000.restart").write_bytes(b"x")
+    assert supersede_stale_run(wd, "run", "# from a/../b.data\nrun 100\n") is None   # same input: resume
+    assert (wd / "ckpt" / "run.1000.restart").exists()
+    note = supersede_stale_run(wd, "run", "# from b.data\nrun 100\n")
+    assert note is not None and "line 1" in note and "1 checkpoint" in note
+    kept = list((wd / "superseded").glob("*/ckpt/run.1000.restart"))
+    assert len(kept) == 1 and kept[0].read_bytes() == b"x"
+    assert not (wd / "run.in").exists() and not (wd / "ckpt").exists()
+    assert supersede_stale_run(wd, "run", "anything") is None                       # nothing left to keep
