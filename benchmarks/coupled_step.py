@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT))
 from mdsph.config import load_config  # noqa: E402
 from sphsolver import _threads  # noqa: E402
 from sphsolver._threads import set_threads  # noqa: E402
-from sphsolver.coupled import CoupledRunner, initial_state  # noqa: E402
+from sphsolver.coupled import CoupledSystem, initial_state  # noqa: E402
 from sphsolver.particles import build_particles  # noqa: E402
 from sphsolver.scene import Scene  # noqa: E402
 from sphsolver.thermal import build_thermal_operator  # noqa: E402
@@ -37,18 +37,18 @@ def throughput(threads: int, steps: int = 300) -> dict:
     sc, _ = load_config(SCENE, Scene)
     ps = build_particles(sc, SCENE)
     op = build_thermal_operator(ps, [], sc.numerics.laplacian)
-    runner = CoupledRunner(ps, sc.numerics, op.src, "corrected", 0.5, 1.0)
+    system = CoupledSystem(ps, sc.numerics, op.src, "corrected", 0.5, 1.0)
     st = initial_state(ps)
-    runner.rebuild(st)
+    system.rebuild(st)
     dt = 1e-3
     for _ in range(5):  # warm-up (compilation is cached, first calls still page in)
-        runner.step(st, dt, heat_dt_max=1e9, force_heat=False)
+        system.step(st, dt, heat_dt_max=1e9, force_heat=False)
     t0 = time.perf_counter()
     for _ in range(steps):
-        runner.step(st, dt, heat_dt_max=1e9, force_heat=False)
+        system.step(st, dt, heat_dt_max=1e9, force_heat=False)
     el = time.perf_counter() - t0
     return {"threads": threads, "particles": ps.n, "steps": steps, "wall_s": el,
-            "particle_steps_per_s": steps * ps.n / el, "neighbour_width": int(runner.nbr.shape[1])}
+            "particle_steps_per_s": steps * ps.n / el, "neighbour_width": int(system.nbr.shape[1])}
 
 
 def main():

@@ -1,18 +1,23 @@
 """Thermo-mechanically coupled SPH (TMC-SPH) driver: explicit mechanics (central-difference
 leapfrog: velocities at half steps) with the heat equation sub-cycled or multi-rate.
 
+``CoupledSystem`` holds the discretised system (per-particle constants, neighbour lists, heat
+operator, work arrays) and advances a ``CoupledState`` by one step; ``run_coupled`` is the
+driver loop (``quasi_static.run_quasi_static`` the other one, on the same system).
+
 Per mechanical step n -> n+1 (dt), one call of kernels.solid_step.leapfrog_step (fused,
 tested to round-off against the per-term reference kernels of kernels.solid named here):
   1. sigma^n from rho^n, S^n, T^n (EOS + thermal term)          kernels.solid.cauchy_stress
   2. a^n (momentum, viscosity, artificial pressure, body force)  kernels.solid.momentum_rate
   3. v^{n+1/2} = v^{n-1/2} + dt a^n, prescribed components imposed
-  4. l, drho/dt, sum V v.gradW from (x^n, v^{n+1/2})            kernels.solid.continuity_and_velocity_gradient
+  4. l, drho/dt, sum V v.gradW from (x^n, v^{n+1/2})            kernels.solid.density_rate_and_velocity_gradient
   5. rho^{n+1}, S^{n+1} (Jaumann + model), T += dt * thermoelastic rate
   6. x^{n+1} = x^n + dt v^{n+1/2}
 Outputs recompute sigma, p and the accelerations with the reference kernels.
   7. heat conduction: the time accumulated since the last heat update is integrated with
-     forward-Euler sub-steps no longer than dt_fraction x the thermal limit, on pair
-     coefficients of the current configuration (rebuilt when particles moved more than
+     forward-Euler sub-steps no longer than dt_fraction x the thermal limit, on the pair
+     coefficients of the reference configuration (numerics.heat_configuration, default: the
+     scene's static operator) or of the current one (rebuilt when particles moved more than
      thermal_rebuild_tolerance x dx). When the thermal limit is the smaller one this
      sub-cycles the heat inside each mechanical step; when it is the larger, the heat is
      advanced once every few mechanical steps (multi-rate).
@@ -31,8 +36,9 @@ from mdsph.errors import InstabilityError, StabilityLimitError
 from .heat_operator import build_heat_pairs
 from .kernels.heat import explicit_heat_steps
 from .kernels.lucy import lucy_w
-from .kernels.solid import (_adiabatic_sound_speed, cauchy_stress, lattice_gradient_normalisation,
+from .kernels.solid import (adiabatic_sound_speed, cauchy_stress, lattice_gradient_normalisation,
                             scaled_accelerations)
+from .kernels.solid_args import FusedScratch, SchemeParams, SolidMaterial, SolidState
 from .kernels.solid_step import leapfrog_step, work_arrays
 from .neighbours import build_neighbour_slots
 from .particles import ParticleSet
@@ -53,7 +59,11 @@ class CoupledState:
     heat_clock: float = 0.0
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {k: getattr(self, k) for k in ("x", "v", "rho", "S", "strain", "T", "plastic", "eps_p")}
+        return {k: getattr(self, k) for k in SolidState._fields}
+
+    def solid_state(self) -> tuple:
+        """The state group of the step kernels (kernels.solid_args.SolidState, as a plain tuple)."""
+        return (self.x, self.v, self.rho, self.S, self.strain, self.T, self.plastic, self.eps_p)
 
 
 def pad3(a: np.ndarray) -> np.ndarray:
@@ -80,7 +90,7 @@ def sound_speed(ps: ParticleSet, rho: np.ndarray, inertia_scaling: float = 1.0) 
     out = np.zeros(ps.n)
     E = np.where(ps.mech, ps.youngs, 0.0)
     K = np.where(ps.mech, ps.bulk_modulus, 0.0)
-    _adiabatic_sound_speed(E, K, ps.alpha, ps.T_ref, ps.c, rho, float(inertia_scaling), ps.mech, out)
+    adiabatic_sound_speed(E, K, ps.alpha, ps.T_ref, ps.c, rho, float(inertia_scaling), ps.mech, out)
     return out
 
 
@@ -109,7 +119,13 @@ def energies(ps: ParticleSet, st: CoupledState, mass: np.ndarray, p: np.ndarray,
 
 
 @dataclass
-class CoupledRunner:
+class CoupledSystem:
+    """The coupled TMC-SPH system of a particle set: per-particle constants, the mechanics and
+    heat neighbour lists, the heat operator and the work arrays. ``step`` advances a
+    CoupledState by one mechanical step (and the heat by its sub-steps); the drivers
+    (``run_coupled``, ``quasi_static.run_quasi_static``) march it. The material, scheme and
+    scratch argument groups of the fused step are built once here (kernels.solid_args): the
+    arrays they hold may change in place, the attributes must not be rebound."""
     ps: ParticleSet
     numerics: object
     sources_rate: np.ndarray
@@ -154,6 +170,17 @@ class CoupledRunner:
         self.P, self.Q = work_arrays(n, ps.dim)    # packed neighbour rows of the fused step
         self.cs = np.zeros(n)
         self.E = np.where(ps.mech, ps.youngs, 0.0)
+        # argument groups of the fused step (plain tuples: kernels.solid_args)
+        self.material = tuple(SolidMaterial(
+            mech=ps.mech, mass=self.mass, rho0=self.rho0, K=self.K, alpha=self.alpha, T0=self.T0, E=self.E,
+            nu=ps.nu, mu=ps.shear, c_v=ps.c, yield_stress=ps.yield_stress, model=ps.model, nl_a=ps.nl_a,
+            nl_b=ps.nl_b, te_coef=self.te_coef))
+        self.scheme = tuple(SchemeParams(
+            h=ps.h, dim=ps.dim, correct=nm_.gradient_correction, gnorm=self.gnorm, beta1=nm_.beta1,
+            beta2=nm_.beta2, gamma=nm_.artificial_pressure, nbar=self.nbar, w_dp=self.w_dp, damping=nm_.damping,
+            s_m=nm_.inertia_scaling, gravity=self.gravity))
+        self.scratch = tuple(FusedScratch(P=self.P, Q=self.Q, acc=self.acc, drho=self.drho, L=self.L,
+                                          te_sum=self.te_sum))
         self.rebuilds = 0
         self.last_dt = None
         self.heat_rebuilds = 0
@@ -250,16 +277,12 @@ class CoupledRunner:
         return v
 
     def step(self, st: CoupledState, dt: float, heat_dt_max: float, force_heat: bool):
-        ps, nm = self.ps, self.numerics
         self.last_dt = dt
         if self.v_schedule is not None:      # v^{n+1/2} at the step's midpoint time
             self.v_schedule.apply(self.v_fixed, st.t + 0.5 * dt)
-        leapfrog_step(st.x, st.v, st.rho, st.S, st.strain, st.T, st.plastic, st.eps_p, self.mass, self.rho0,
-                      self.K, self.alpha, self.T0, self.E, ps.nu, ps.shear, ps.c, ps.yield_stress, ps.model,
-                      ps.nl_a, ps.nl_b, ps.mech, self.nbr, ps.h, ps.dim, nm.gradient_correction,
-                      nm.beta1, nm.beta2, nm.artificial_pressure, self.nbar, self.w_dp, self.gravity,
-                      nm.damping, nm.inertia_scaling, self.v_fixed_mask, self.v_fixed, self.any_fixed_v,
-                      self.te_coef, dt, self.P, self.Q, self.acc, self.drho, self.L, self.te_sum, self.gnorm)
+        # state, neighbours and velocity BC are taken afresh: restore() and rebuild() rebind them
+        leapfrog_step(st.solid_state(), self.material, (self.nbr, self.cnt), self.scheme,
+                      (self.v_fixed_mask, self.v_fixed, self.any_fixed_v), dt, self.scratch)
         st.t += dt
         st.step += 1
         # heat conduction: sub-cycled (heat limit < dt) or multi-rate (heat limit > dt)
@@ -309,27 +332,28 @@ class CoupledRunner:
             raise InstabilityError(f"unstable at step {st.step}: density {st.rho[i]:.3g} <= 0 at particle {i}")
 
 
-RUNNER_ARRAYS = ("nbr", "cnt", "nbr_h", "cnt_h", "a_heat", "x_build", "x_heat")
+# the system arrays a checkpoint keeps (saved as "runner_<name>", the keys of existing checkpoints)
+SYSTEM_ARRAYS = ("nbr", "cnt", "nbr_h", "cnt_h", "a_heat", "x_build", "x_heat")
 
 
-def checkpoint_arrays(runner: CoupledRunner, st: CoupledState) -> dict:
+def checkpoint_arrays(system: CoupledSystem, st: CoupledState) -> dict:
     out = {f"state_{k}": v for k, v in st.arrays().items()}
-    out.update({f"runner_{k}": getattr(runner, k) for k in RUNNER_ARRAYS})
+    out.update({f"runner_{k}": getattr(system, k) for k in SYSTEM_ARRAYS})
     return out
 
 
-def restore(runner: CoupledRunner, st: CoupledState, meta: dict, arrays: dict) -> None:
+def restore(system: CoupledSystem, st: CoupledState, meta: dict, arrays: dict) -> None:
     for k in st.arrays():
         getattr(st, k)[...] = arrays[f"state_{k}"]
-    for k in RUNNER_ARRAYS:
-        setattr(runner, k, arrays[f"runner_{k}"].copy())
+    for k in SYSTEM_ARRAYS:
+        setattr(system, k, arrays[f"runner_{k}"].copy())
     st.t, st.step, st.heat_clock = meta["t"], meta["step"], meta["heat_clock"]
-    runner.last_dt = meta["last_dt"]
-    runner.rebuilds, runner.heat_rebuilds = meta["rebuilds"], meta["heat_rebuilds"]
-    runner.heat_substeps = meta["heat_substeps"]
+    system.last_dt = meta["last_dt"]
+    system.rebuilds, system.heat_rebuilds = meta["rebuilds"], meta["heat_rebuilds"]
+    system.heat_substeps = meta["heat_substeps"]
 
 
-def run_coupled(runner: CoupledRunner, st: CoupledState, times: list[float], dt_user: float | None,
+def run_coupled(system: CoupledSystem, st: CoupledState, times: list[float], dt_user: float | None,
                 cfl: float, force_dt: bool, on_output: Callable, on_progress: Callable | None = None,
                 chunk: int = 50, where: str = "<scene>", resume: tuple[dict, dict] | None = None,
                 on_checkpoint: Callable | None = None, frames_written: int = 0) -> dict:
@@ -339,16 +363,16 @@ def run_coupled(runner: CoupledRunner, st: CoupledState, times: list[float], dt_
     run (``resume`` = checkpoint meta and arrays) continues inside the interval with the same
     step, so it reproduces an uninterrupted run bit for bit.
     """
-    ps = runner.ps
-    heat_dt_max = runner.dt_fraction * runner.thermal_limit
+    ps = system.ps
+    heat_dt_max = system.dt_fraction * system.thermal_limit
     k0, done0, plan = 0, 0, None
     if resume is None:
-        runner.rebuild(st)
+        system.rebuild(st)
     else:
         meta, arrays = resume
-        restore(runner, st, meta, arrays)
+        restore(system, st, meta, arrays)
         k0, done0, plan = meta["interval"], meta["done"], meta.get("plan")
-    s_m = runner.numerics.inertia_scaling
+    s_m = system.numerics.inertia_scaling
     limit0 = mechanical_limit(ps, st, cfl, s_m)
     if dt_user is not None and dt_user > limit0 and not force_dt and resume is None:
         raise StabilityLimitError(
@@ -358,7 +382,6 @@ def run_coupled(runner: CoupledRunner, st: CoupledState, times: list[float], dt_
     dts = []
     for k in range(k0, len(times)):
         t_out = times[k]
-        t_prev = times[k - 1] if k > 0 else 0.0
         if k > 0:
             if k == k0 and plan is not None:
                 nsteps, dt = plan
@@ -370,30 +393,29 @@ def run_coupled(runner: CoupledRunner, st: CoupledState, times: list[float], dt_
             dts.append(dt)
             start = done0 if k == k0 else 0
             for s in range(start, nsteps):
-                runner.step(st, dt, heat_dt_max, force_heat=(s == nsteps - 1))
+                system.step(st, dt, heat_dt_max, force_heat=(s == nsteps - 1))
                 if (s + 1) % chunk == 0 or s == nsteps - 1:
-                    runner.check(st)
-                    runner.maybe_rebuild(st)
+                    system.check(st)
+                    system.maybe_rebuild(st)
                     if on_progress is not None:
                         on_progress(st.t)
                     if on_checkpoint is not None and s < nsteps - 1:
-                        on_checkpoint(_meta(runner, st, k, s + 1, (nsteps, dt)), checkpoint_arrays(runner, st),
+                        on_checkpoint(_meta(system, st, k, s + 1, (nsteps, dt)), checkpoint_arrays(system, st),
                                       False)
-            st.t = t_prev + nsteps * dt if k > 0 else st.t
-            st.t = t_out
+            st.t = t_out        # the output time exactly (not the sum of the steps)
         if k < frames_written:
             continue
         on_output(k, t_out, st)
         if on_checkpoint is not None:
-            on_checkpoint(_meta(runner, st, k + 1, 0, None), checkpoint_arrays(runner, st), True)
+            on_checkpoint(_meta(system, st, k + 1, 0, None), checkpoint_arrays(system, st), True)
     return {"steps": st.step, "dt_min_s": min(dts) if dts else None, "dt_max_s": max(dts) if dts else None,
             "mechanical_limit_s": limit0, "heat_dt_max_s": heat_dt_max,
-            "heat_substeps": runner.heat_substeps, "neighbour_rebuilds": runner.rebuilds,
-            "heat_operator_rebuilds": runner.heat_rebuilds}
+            "heat_substeps": system.heat_substeps, "neighbour_rebuilds": system.rebuilds,
+            "heat_operator_rebuilds": system.heat_rebuilds}
 
 
-def _meta(runner: CoupledRunner, st: CoupledState, interval: int, done: int, plan) -> dict:
+def _meta(system: CoupledSystem, st: CoupledState, interval: int, done: int, plan) -> dict:
     return {"t": st.t, "step": st.step, "heat_clock": st.heat_clock, "interval": interval, "done": done,
-            "plan": list(plan) if plan is not None else None, "last_dt": runner.last_dt,
-            "rebuilds": runner.rebuilds, "heat_rebuilds": runner.heat_rebuilds,
-            "heat_substeps": runner.heat_substeps}
+            "plan": list(plan) if plan is not None else None, "last_dt": system.last_dt,
+            "rebuilds": system.rebuilds, "heat_rebuilds": system.heat_rebuilds,
+            "heat_substeps": system.heat_substeps}

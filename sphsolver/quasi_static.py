@@ -28,6 +28,7 @@ from mdsph.errors import InstabilityError
 from .kernels.heat import explicit_heat_steps
 from .kernels.quasi_static import force_residual, relax_kinetic_damping
 from .kernels.solid import cauchy_stress, scaled_accelerations
+from .kernels.solid_args import FusedScratch, SchemeParams, SolidMaterial, SolidState, VelocityBC
 from .kernels.solid_step import work_arrays
 from .neighbours import build_neighbour_slots
 
@@ -84,26 +85,26 @@ def choose_mechanics(scene, ps) -> tuple[str, dict]:
 
 # ------------------------------------------------------------------ the mechanical sub-problem
 class QuasiStaticSolver:
-    """Owns the compressed mechanical arrays; ``runner`` (coupled.CoupledRunner) provides the
+    """Owns the compressed mechanical arrays; ``system`` (coupled.CoupledSystem) provides the
     material arrays, the heat operator, the checks and the output stresses."""
 
-    def __init__(self, runner, st):
-        ps, nm = runner.ps, runner.numerics
-        self.runner, self.ps, self.nm, self.qs = runner, ps, nm, nm.quasi_static
+    def __init__(self, system, st):
+        ps, nm = system.ps, system.numerics
+        self.system, self.ps, self.nm, self.qs = system, ps, nm, nm.quasi_static
         idx = np.flatnonzero(ps.mech)
         self.idx = idx
         n = idx.size
         self.n = n
         take = lambda a: np.ascontiguousarray(a[idx])  # noqa: E731
-        self.mass, self.rho0, self.K = take(runner.mass), take(runner.rho0), take(runner.K)
-        self.alpha, self.T0, self.E = take(runner.alpha), take(runner.T0), take(runner.E)
+        self.mass, self.rho0, self.K = take(system.mass), take(system.rho0), take(system.K)
+        self.alpha, self.T0, self.E = take(system.alpha), take(system.T0), take(system.E)
         self.nu, self.mu, self.c_v = take(ps.nu), take(ps.shear), take(ps.c)
         self.yield_stress, self.model = take(ps.yield_stress), take(ps.model)
         self.nl_a, self.nl_b = take(ps.nl_a), take(ps.nl_b)
-        self.te_coef = take(runner.te_coef)
+        self.te_coef = take(system.te_coef)
         self.mech = np.ones(n, dtype=bool)
-        self.fixed_mask = take(runner.v_fixed_mask)
-        self.v_target = take(runner.v_fixed)          # prescribed velocities: displacement rate
+        self.fixed_mask = take(system.v_fixed_mask)
+        self.v_target = take(system.v_fixed)          # prescribed velocities: displacement rate
         self.fixed_zero = np.zeros((n, 3))             # held during a relaxation
         self.any_fixed = bool(self.fixed_mask.any())
         self.P, self.Q = work_arrays(n, ps.dim)
@@ -120,6 +121,18 @@ class QuasiStaticSolver:
         self.last_dx, self.last_dt_macro = None, 0.0
         self.zero_v = np.zeros((n, 3))
         self.skin = nm.skin * ps.h
+        # argument groups of the relaxation kernel (plain tuples: kernels.solid_args)
+        self.material = tuple(SolidMaterial(
+            mech=self.mech, mass=self.mass, rho0=self.rho0, K=self.K, alpha=self.alpha, T0=self.T0, E=self.E,
+            nu=self.nu, mu=self.mu, c_v=self.c_v, yield_stress=self.yield_stress, model=self.model,
+            nl_a=self.nl_a, nl_b=self.nl_b, te_coef=self.te_coef))
+        self.scheme = tuple(SchemeParams(
+            h=ps.h, dim=ps.dim, correct=nm.gradient_correction, gnorm=system.gnorm, beta1=nm.beta1,
+            beta2=nm.beta2, gamma=nm.artificial_pressure, nbar=system.nbar, w_dp=system.w_dp,
+            damping=0.0, s_m=nm.inertia_scaling, gravity=system.gravity))
+        self.held = tuple(VelocityBC(fixed_mask=self.fixed_mask, fixed_v=self.fixed_zero, any_fixed=self.any_fixed))
+        self.scratch = tuple(FusedScratch(P=self.P, Q=self.Q, acc=self.acc, drho=self.drho, L=self.L,
+                                          te_sum=self.te_sum))
         self.gather(st)
         self.rebuild()
         # pseudo-time step of the relaxation: the CFL step of the (inertia-scaled) solid
@@ -142,6 +155,12 @@ class QuasiStaticSolver:
         self.T = np.ascontiguousarray(st.T[i])
         self.plastic = np.ascontiguousarray(st.plastic[i])
         self.eps_p = np.ascontiguousarray(st.eps_p[i])
+
+    def state(self) -> tuple:
+        """The state group of the step kernels (kernels.solid_args.SolidState): ``gather``
+        rebinds the arrays, so it is taken afresh for each call."""
+        return tuple(SolidState(x=self.x, v=self.v, rho=self.rho, S=self.S, strain=self.strain, T=self.T,
+                                plastic=self.plastic, eps_p=self.eps_p))
 
     def scatter(self, st, T_before, dt_macro, x_before):
         i = self.idx
@@ -168,8 +187,8 @@ class QuasiStaticSolver:
                       self.sigma, self.sigma_th)
         scaled_accelerations(self.x, self.zero_v, self.rho, self.mass, self.sigma, self.p, self.E, self.K,
                              self.alpha, self.T0, self.c_v, self.mech, self.nbr, self.cnt, ps.h, ps.dim,
-                             nm.beta1, nm.beta2, nm.artificial_pressure, self.runner.nbar, self.runner.w_dp,
-                             self.runner.gravity, 0.0, nm.inertia_scaling, self.cs, self.acc, self.runner.gnorm)
+                             nm.beta1, nm.beta2, nm.artificial_pressure, self.system.nbar, self.system.w_dp,
+                             self.system.gravity, 0.0, nm.inertia_scaling, self.cs, self.acc, self.system.gnorm)
         force_residual(self.acc, self.rho, nm.inertia_scaling, self.fixed_mask, self.res)
         d = ps.dim
         plane = self.sigma[:, :d, :d]
@@ -190,39 +209,27 @@ class QuasiStaticSolver:
         event whatever the later loading: ``shock_transits`` wave transit times of plain
         explicit dynamics (artificial viscosity only) before the first relaxation, so its
         overshoot and the plastic flow it causes are those of the dynamic solver."""
-        ps, nm, qs = self.ps, self.nm, self.qs
-        c = float(np.max(self.cs_max))
+        qs = self.qs
+        c = self.cs_max
         nsteps = int(math.ceil(qs.shock_transits * self.l_max / (c * self.dt))) if c > 0 else 0
         if nsteps <= 0:
             return 0
-        relax_kinetic_damping(
-            self.x, self.v, self.rho, self.S, self.strain, self.T, self.plastic, self.eps_p, self.mass,
-            self.rho0, self.K, self.alpha, self.T0, self.E, self.nu, self.mu, self.c_v, self.yield_stress,
-            self.model, self.nl_a, self.nl_b, self.mech, self.nbr, ps.h, ps.dim, nm.gradient_correction,
-            nm.beta1, nm.beta2, nm.artificial_pressure, self.runner.nbar, self.runner.w_dp,
-            self.runner.gravity, nm.inertia_scaling, self.fixed_mask, self.fixed_zero, self.any_fixed,
-            self.te_coef, self.dt, self.P, self.Q, self.acc, self.drho, self.L, self.te_sum,
-            self.runner.gnorm, nsteps, 0.0, False)
+        relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme, self.held, self.dt,
+                              self.scratch, nsteps, 0.0, False)
         if np.max(np.linalg.norm(self.x - self.x_build, axis=1)) > 0.5 * self.skin:
             self.rebuild()
         return nsteps
 
     def relax(self, t: float, shock: bool = False) -> dict:
-        ps, nm, qs = self.ps, self.nm, self.qs
+        qs = self.qs
         chunk = qs.check_steps
         steps = self.shock() if shock else 0
         resets = 0
         ke = 0.0
         r, bal = self.residual()
         while r > qs.residual_tolerance and steps < qs.max_relaxation_steps:
-            ke, rs = relax_kinetic_damping(
-                self.x, self.v, self.rho, self.S, self.strain, self.T, self.plastic, self.eps_p, self.mass,
-                self.rho0, self.K, self.alpha, self.T0, self.E, self.nu, self.mu, self.c_v, self.yield_stress,
-                self.model, self.nl_a, self.nl_b, self.mech, self.nbr, ps.h, ps.dim, nm.gradient_correction,
-                nm.beta1, nm.beta2, nm.artificial_pressure, self.runner.nbar, self.runner.w_dp,
-                self.runner.gravity, nm.inertia_scaling, self.fixed_mask, self.fixed_zero, self.any_fixed,
-                self.te_coef, self.dt, self.P, self.Q, self.acc, self.drho, self.L, self.te_sum,
-                self.runner.gnorm, chunk, ke)
+            ke, rs = relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme,
+                                           self.held, self.dt, self.scratch, chunk, ke)
             steps += chunk
             resets += rs
             if not np.isfinite(self.x).all() or not np.isfinite(self.S).all():
@@ -249,7 +256,7 @@ class QuasiStaticSolver:
         last macro-step's, scaled by dt_macro / its dt; prescribed components by v dt_macro)
         over ``predictor_steps`` pseudo-steps of constant velocity, through the same rate
         equations (the strain, stress and plastic updates stay consistent). Returns steps."""
-        ps, nm, qs = self.ps, self.nm, self.qs
+        qs = self.qs
         npred = qs.predictor_steps or (20 if self.any_fixed else 0)   # prescribed motion needs a drive
         if npred <= 0 or dt_macro <= 0:
             return 0
@@ -262,14 +269,9 @@ class QuasiStaticSolver:
             return 0
         v_drive = dx / (npred * self.dt)
         self.v[:] = v_drive
-        relax_kinetic_damping(
-            self.x, self.v, self.rho, self.S, self.strain, self.T, self.plastic, self.eps_p, self.mass,
-            self.rho0, self.K, self.alpha, self.T0, self.E, self.nu, self.mu, self.c_v, self.yield_stress,
-            self.model, self.nl_a, self.nl_b, self.mech, self.nbr, ps.h, ps.dim, nm.gradient_correction,
-            nm.beta1, nm.beta2, nm.artificial_pressure, self.runner.nbar, self.runner.w_dp,
-            self.runner.gravity, nm.inertia_scaling, self.all_fixed, v_drive, True,
-            self.te_coef, self.dt, self.P, self.Q, self.acc, self.drho, self.L, self.te_sum,
-            self.runner.gnorm, npred, 0.0)
+        driven = tuple(VelocityBC(fixed_mask=self.all_fixed, fixed_v=v_drive, any_fixed=True))
+        relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme, driven, self.dt,
+                              self.scratch, npred, 0.0)
         self.v[:] = 0.0
         return npred
 
@@ -310,17 +312,17 @@ class QuasiStaticSolver:
         return recs
 
 
-def run_quasi_static(runner, st, times: list[float], on_output: Callable, on_progress: Callable | None = None,
+def run_quasi_static(system, st, times: list[float], on_output: Callable, on_progress: Callable | None = None,
                      on_checkpoint: Callable | None = None, frames_written: int = 0,
                      on_tick: Callable | None = None) -> dict:
     """March the heat equation through ``times`` (outputs hit exactly) with a mechanical
     equilibrium at every macro-step. Returns statistics (the summary's ``quasi_static``)."""
-    ps, qs = runner.ps, runner.numerics.quasi_static
-    runner.rebuild_heat(st)                   # heat operator (the mechanics has its own list)
-    runner.last_dt = None                     # outputs take st.v as it is (quasi-static velocity)
-    solver = QuasiStaticSolver(runner, st)
+    qs = system.numerics.quasi_static
+    system.rebuild_heat(st)                   # heat operator (the mechanics has its own list)
+    system.last_dt = None                     # outputs take st.v as it is (quasi-static velocity)
+    solver = QuasiStaticSolver(system, st)
     solver.tick = on_tick
-    heat_dt_max = runner.dt_fraction * runner.thermal_limit
+    heat_dt_max = system.dt_fraction * system.thermal_limit
     mech_idx = solver.idx
     heat_steps = 0
     macro = 0
@@ -340,8 +342,8 @@ def run_quasi_static(runner, st, times: list[float], on_output: Callable, on_pro
             t0, done = st.t, 0
             while done < nsteps:
                 m = min(qs.heat_chunk, nsteps - done)
-                explicit_heat_steps(st.T, runner.work, runner.nbr_h, runner.cnt_h, runner.a_heat,
-                                    runner.sources_rate, dt_h, m)
+                explicit_heat_steps(st.T, system.work, system.nbr_h, system.cnt_h, system.a_heat,
+                                    system.sources_rate, dt_h, m)
                 done += m
                 heat_steps += m
                 st.t = t0 + done * dt_h
@@ -352,7 +354,7 @@ def run_quasi_static(runner, st, times: list[float], on_output: Callable, on_pro
                     macro += len(solver.macro_step(st, st.t - t_eq, T_eq))
                     T_eq = st.T[mech_idx].copy()
                     t_eq = st.t
-                    runner.check(st)
+                    system.check(st)
                     if on_progress is not None:
                         on_progress(st.t)
         st.step = heat_steps
@@ -361,11 +363,11 @@ def run_quasi_static(runner, st, times: list[float], on_output: Callable, on_pro
         on_output(k, t_out, st)
     rel = solver.relaxations
     worst = max(rel, key=lambda r: r["residual"]) if rel else None
-    runner.heat_substeps = heat_steps
+    system.heat_substeps = heat_steps
     return {
         "steps": solver.total_steps, "dt_min_s": solver.dt, "dt_max_s": solver.dt,
         "mechanical_limit_s": solver.dt, "heat_dt_max_s": heat_dt_max, "heat_substeps": heat_steps,
-        "neighbour_rebuilds": runner.rebuilds, "heat_operator_rebuilds": runner.heat_rebuilds,
+        "neighbour_rebuilds": system.rebuilds, "heat_operator_rebuilds": system.heat_rebuilds,
         "quasi_static": {
             "method": "kinetic-damping dynamic relaxation of the explicit SPH momentum balance per macro-step",
             "macro_steps": macro + 1,

@@ -14,7 +14,7 @@ from mdsph.safeio import ensure_subdir
 from . import _threads
 from ._threads import set_threads
 from .cost import check_size, check_steps, estimate_particles
-from .coupled import CoupledRunner, energies, initial_state, mechanical_limit, run_coupled
+from .coupled import CoupledSystem, energies, initial_state, mechanical_limit, run_coupled
 from .particles import build_particles
 from .scene import Scene
 from .output import open_trajectory, read_first_frame, read_probe_history, read_series, stress_pairs
@@ -22,13 +22,13 @@ from .run_record import (SceneRun, make_plots, material_inputs, reference_errors
                          seconds_since_process_start)
 from .thermal import output_schedule
 
-def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
+def coupled_fields(ps, st, system, velocity) -> dict[str, np.ndarray]:
     """The time-dependent fields of one output. ``stress`` is the mechanical (Cauchy) stress,
     columns in ``output.STRESS_COMPONENTS[dim]`` order (VTK's); ``constrained_thermal_stress``
     is -3 K alpha (T - T0), the stress a fully constrained body would carry (not the stress of
     this run: compare ``stress`` / ``von_mises_stress``)."""
     dim = ps.dim
-    sig = runner.sigma
+    sig = system.sigma
     stress = np.stack([sig[:, a, b] for a, b in stress_pairs(dim)], axis=1)
     vm = von_mises_field(st.S)
     return {
@@ -38,9 +38,9 @@ def coupled_fields(ps, st, runner, velocity) -> dict[str, np.ndarray]:
         "density": st.rho.copy(),
         "stress": stress,
         "von_mises_stress": np.where(ps.mech, vm, 0.0),
-        "constrained_thermal_stress": runner.sigma_th.copy(),
+        "constrained_thermal_stress": system.sigma_th.copy(),
         "thermal_strain": ps.alpha * (st.T - ps.T_ref),
-        "pressure": runner.p.copy(),
+        "pressure": system.p.copy(),
         "plastic": st.plastic.copy(),
         "equivalent_plastic_strain": st.eps_p.copy(),
     }
@@ -68,7 +68,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     g = np.zeros(3)
     if scene.body_force is not None:
         g[:ps.dim] = scene.body_force
-    runner = CoupledRunner(ps, scene.numerics, op.src, scene.numerics.laplacian, scene.time.dt_fraction,
+    system = CoupledSystem(ps, scene.numerics, op.src, scene.numerics.laplacian, scene.time.dt_fraction,
                            th_limit, g, heat_op=op)
     st = initial_state(ps)
     if scene.time.dt == "auto":
@@ -87,10 +87,10 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
                            "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume})
 
     def on_output(k, t, state):
-        v_sync = runner.synchronized_velocity(state)
-        runner.stresses(state)
-        fields = coupled_fields(ps, state, runner, v_sync)
-        en = energies(ps, state, runner.mass, runner.p, runner.sigma_th, v_sync)
+        v_sync = system.synchronized_velocity(state)
+        system.stresses(state)
+        fields = coupled_fields(ps, state, system, v_sync)
+        en = energies(ps, state, system.mass, system.p, system.sigma_th, v_sync)
         run.write_output(k, state.step, t, state.x[:, :ps.dim], fields,
                          {"energy/kinetic": en["kinetic_J"], "energy/strain": en["strain_J"]})
 
@@ -112,10 +112,10 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
                              poll=lambda: {"completed": st.t, "step": st.step}) as bar:
             if mechanics == "quasi_static":
                 from .quasi_static import run_quasi_static
-                stats = run_quasi_static(runner, st, times, on_output, on_progress=progress,
+                stats = run_quasi_static(system, st, times, on_output, on_progress=progress,
                                          frames_written=len(run.frame_times), on_tick=governor.update)
             else:
-                stats = run_coupled(runner, st, times, dt_user, scene.numerics.cfl, scene.time.force_dt, on_output,
+                stats = run_coupled(system, st, times, dt_user, scene.numerics.cfl, scene.time.force_dt, on_output,
                                     on_progress=progress, chunk=scene.numerics.chunk_steps, where=str(scene_path),
                                     resume=run.state,
                                     on_checkpoint=lambda meta, arrays, force: run.checkpoint(meta, arrays, force),

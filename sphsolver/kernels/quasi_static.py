@@ -17,6 +17,7 @@ import math
 
 from numba import njit, prange
 
+from .solid_args import SolidMaterial, SolidState, VelocityBC, without_damping
 from .solid_step import leapfrog_step
 
 
@@ -31,29 +32,28 @@ def kinetic_energy(v, mass):
 
 
 @njit(cache=True)
-def relax_kinetic_damping(x, v, rho, S, strain, T, plastic, eps_p, mass, rho0, K, alpha, T0, E, nu, mu, c_v,
-                          yield_stress, model, nl_a, nl_b, mech, nbr, h, dim, correct, beta1, beta2, gamma,
-                          nbar, w_dp, gravity, s_m, fixed_mask, fixed_v, any_fixed, te_coef, dt,
-                          P, Q, acc, drho, L, te_sum, gnorm, nsteps, ke_prev, kinetic_damping=True):
-    """``nsteps`` leapfrog steps (no mass-proportional damping) with kinetic damping: after a
-    step whose kinetic energy is below the previous one, all velocities are zeroed.
+def relax_kinetic_damping(state, material, neighbours, scheme, bc, dt, scratch, nsteps, ke_prev,
+                          kinetic_damping=True):
+    """``nsteps`` leapfrog steps (``leapfrog_step``'s groups; the mass-proportional damping of
+    ``scheme`` is not applied) with kinetic damping: after a step whose kinetic energy is below
+    the previous one, all velocities are zeroed.
     Returns (kinetic energy after the last step, number of resets). ``ke_prev``: the kinetic
     energy before the first step (0 when starting from rest). ``kinetic_damping`` False:
     plain explicit dynamics (the artificial viscosity the only damping)."""
     resets = 0
+    undamped = without_damping(scheme)
+    v, mass = SolidState(*state).v, SolidMaterial(*material).mass
+    b = VelocityBC(*bc)
     n = v.shape[0]
     for s in range(nsteps):
-        leapfrog_step(x, v, rho, S, strain, T, plastic, eps_p, mass, rho0, K, alpha, T0, E, nu, mu, c_v,
-                      yield_stress, model, nl_a, nl_b, mech, nbr, h, dim, correct, beta1, beta2, gamma,
-                      nbar, w_dp, gravity, 0.0, s_m, fixed_mask, fixed_v, any_fixed, te_coef, dt,
-                      P, Q, acc, drho, L, te_sum, gnorm)
+        leapfrog_step(state, material, neighbours, undamped, bc, dt, scratch)
         if not kinetic_damping:
             continue
         ke = kinetic_energy(v, mass)
         if ke < ke_prev:
             for i in range(n):
                 for d in range(3):
-                    if not (any_fixed and fixed_mask[i, d]):
+                    if not (b.any_fixed and b.fixed_mask[i, d]):
                         v[i, d] = 0.0
             ke_prev = 0.0
             resets += 1

@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from .lucy import lucy_alpha, lucy_minus_dwdr_over_r
+from .solid_args import Neighbours, ReferenceScratch, SchemeParams, SolidMaterial, SolidState, VelocityBC
 
 
 @njit(cache=True)
@@ -50,8 +51,9 @@ def sym3_inverse_times(l00, l01, l02, l10, l11, l12, l20, l21, l22, m00, m01, m0
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def continuity_and_velocity_gradient(x, v, rho, mass, mech, nbr, cnt, h, dim, correct, drho, L, te_sum):
-    """Pass 1 over pairs: drho/dt, velocity gradient l (N,3,3) and te_sum_i = -div v_i.
+def density_rate_and_velocity_gradient(x, v, rho, mass, mech, nbr, cnt, h, dim, correct, drho, L, te_sum):
+    """The continuity pass over pairs: drho/dt, velocity gradient l (N,3,3) and te_sum_i = -div v_i
+    (the reference form; the fused step has its own over packed rows).
 
     ``x``, ``v``: (N, 3) -- in 1D/2D the unused components are zero (the drivers pad them),
     which keeps the pair loop free of dimension branches.
@@ -294,7 +296,7 @@ def cauchy_stress(S, rho, rho0, K, alpha, T, T0, mech, p, sigma, sigma_th):
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def _adiabatic_sound_speed(E, K, alpha, T0, c_v, rho, s_m, mech, out):
+def adiabatic_sound_speed(E, K, alpha, T0, c_v, rho, s_m, mech, out):
     """c = sqrt([E + (3 K alpha)^2 T0/(rho c_v)]/(rho s_m)) [m/s]; 0 for thermal-only particles."""
     n = rho.shape[0]
     for i in prange(n):
@@ -333,7 +335,7 @@ def scaled_accelerations(x, v, rho, mass, sigma, p, E, K, alpha, T0, c_v, mech, 
     elastic and artificial-pressure terms carry 1/s_m; the viscosity Pi' = (...)/(s_m rhobar)
     times m'_j = s_m m_j does not, and mass-proportional damping stays -damping v, so both are
     pre-multiplied by s_m before the global division. Fills the wave speeds ``cs`` too."""
-    _adiabatic_sound_speed(E, K, alpha, T0, c_v, rho, s_m, mech, cs)
+    adiabatic_sound_speed(E, K, alpha, T0, c_v, rho, s_m, mech, cs)
     momentum_rate(x, v, rho, mass, sigma, p, cs, mech, nbr, cnt, h, dim, beta1 * s_m, beta2 * s_m,
                   gamma, nbar, w_dp, gravity, damping * s_m, acc, gnorm)
     if s_m != 1.0:
@@ -345,22 +347,29 @@ def scaled_accelerations(x, v, rho, mass, sigma, p, E, K, alpha, T0, c_v, mech, 
 
 
 @njit(cache=True)
-def mechanical_step(x, v, rho, S, strain, T, plastic, eps_p, mass, rho0, K, alpha, T0, E, nu, mu, c_v,
-                    yield_stress, model, nl_a, nl_b, mech, nbr, cnt, h, dim, correct, beta1, beta2, gamma,
-                    nbar, w_dp, gravity, damping, s_m, fixed_mask, fixed_v, any_fixed, te_coef, dt,
-                    p, sigma, sigma_th, cs, acc, drho, L, te_sum, scratch, gnorm=1.0):
+def mechanical_step(state, material, neighbours, scheme, bc, dt, scratch):
     """One leapfrog step of the solid composed from the per-term kernels above: the readable
     reference that ``kernels.solid_step.leapfrog_step`` (the solver's fused hot path) is
-    tested against (tests/sph/test_solid_step.py).
+    tested against (tests/sph/test_solid_step.py). The same groups as that step
+    (``kernels.solid_args``) except ``scratch``, a ReferenceScratch.
     sigma^n -> a^n -> v^{n+1/2} -> (l, drho, div v) -> rho, S, T, x at n+1. In place."""
-    cauchy_stress(S, rho, rho0, K, alpha, T, T0, mech, p, sigma, sigma_th)
-    scaled_accelerations(x, v, rho, mass, sigma, p, E, K, alpha, T0, c_v, mech, nbr, cnt, h, dim, beta1,
-                         beta2, gamma, nbar, w_dp, gravity, damping, s_m, cs, acc, gnorm)
-    _kick(v, acc, dt, fixed_mask, fixed_v, any_fixed)
-    continuity_and_velocity_gradient(x, v, rho, mass, mech, nbr, cnt, h, dim, correct, drho, L, te_sum)
-    update_deviatoric_stress(S, L, strain, mu, nu, yield_stress, model, nl_a, nl_b, mech, dt, plastic,
-                             eps_p, scratch)
-    _drift_and_heat(x, v, rho, drho, T, te_coef, te_sum, dt)
+    st = SolidState(*state)
+    mat = SolidMaterial(*material)
+    nb = Neighbours(*neighbours)
+    sp = SchemeParams(*scheme)
+    b = VelocityBC(*bc)
+    w = ReferenceScratch(*scratch)
+    mech, h, dim = mat.mech, sp.h, sp.dim
+    cauchy_stress(st.S, st.rho, mat.rho0, mat.K, mat.alpha, st.T, mat.T0, mech, w.p, w.sigma, w.sigma_th)
+    scaled_accelerations(st.x, st.v, st.rho, mat.mass, w.sigma, w.p, mat.E, mat.K, mat.alpha, mat.T0, mat.c_v, mech,
+                         nb.nbr, nb.cnt, h, dim, sp.beta1, sp.beta2, sp.gamma, sp.nbar, sp.w_dp, sp.gravity,
+                         sp.damping, sp.s_m, w.cs, w.acc, sp.gnorm)
+    _kick(st.v, w.acc, dt, b.fixed_mask, b.fixed_v, b.any_fixed)
+    density_rate_and_velocity_gradient(st.x, st.v, st.rho, mat.mass, mech, nb.nbr, nb.cnt, h, dim, sp.correct,
+                                       w.drho, w.L, w.te_sum)
+    update_deviatoric_stress(st.S, w.L, st.strain, mat.mu, mat.nu, mat.yield_stress, mat.model, mat.nl_a,
+                             mat.nl_b, mech, dt, st.plastic, st.eps_p, w.rate)
+    _drift_and_heat(st.x, st.v, st.rho, w.drho, st.T, mat.te_coef, w.te_sum, dt)
 
 
 def lattice_gradient_normalisation(dx: float, h: float, dim: int) -> float:
@@ -368,14 +377,12 @@ def lattice_gradient_normalisation(dx: float, h: float, dim: int) -> float:
     support h, M = sum_j V_j x_ji (x) grad_j W: the factor that makes the momentum sum's kernel
     gradient exact for linear stress fields in the interior (at h/dx 1.8: M = 1.053 I in 2D,
     1.016 in 1D). A global scalar, so pair forces stay antisymmetric (momentum conserved)."""
-    import numpy as _np
-    from .lucy import lucy_minus_dwdr_over_r as _mdw
     m = int(math.ceil(h / dx)) + 1
-    ax = _np.arange(-m, m + 1) * dx
-    grids = _np.meshgrid(*([ax] * dim), indexing="ij")
-    pts = _np.stack([g.ravel() for g in grids], axis=1)
-    r = _np.linalg.norm(pts, axis=1)
+    ax = np.arange(-m, m + 1) * dx
+    grids = np.meshgrid(*([ax] * dim), indexing="ij")
+    pts = np.stack([g.ravel() for g in grids], axis=1)
+    r = np.linalg.norm(pts, axis=1)
     r = r[(r > 0) & (r < h)]
     # tr M / dim = (1/dim) sum_j V r^2 (-W'/r)
-    tr = sum(dx ** dim * rr * rr * _mdw(float(rr), h, dim) for rr in r) / dim
+    tr = sum(dx ** dim * rr * rr * lucy_minus_dwdr_over_r(float(rr), h, dim) for rr in r) / dim
     return 1.0 / tr if tr > 0 else 1.0

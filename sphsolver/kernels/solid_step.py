@@ -19,7 +19,7 @@ Why it is faster (docs/benchmarks.md, "coupled step"):
   not enter the in-plane momentum; l has no z row or column), a general 3D kernel.
 * **Thermal-only particles are skipped**: their rows of the packed arrays, accelerations,
   velocity gradients and rates are never written and must start zeroed (``work_arrays``,
-  the runner's arrays); zero mass and volume rows are what a neighbour list that includes
+  the system's arrays); zero mass and volume rows are what a neighbour list that includes
   them reads. (Their velocity is zero: only the drift x += dt v runs for them.)
 * **Fusion.** EOS, thermal stress and wave speed are computed while packing; the kick and
   the kinematics rows are the tail of the momentum pass; the Jaumann stress update (explicit formulas for the symmetric
@@ -34,6 +34,7 @@ from numba import njit, prange
 
 from .lucy import lucy_alpha
 from .solid import sym3_inverse_times
+from .solid_args import FusedScratch, Neighbours, SchemeParams, SolidMaterial, SolidState, VelocityBC
 
 # packed momentum rows: x, v, sigma/rho^2 (Voigt), |p|/rho^2, c, rho, m (0 if thermal-only)
 MOM_WIDTH_2D = 12   # x0 x1 v0 v1 s00 s11 s01 ap c rho m (pad)
@@ -276,9 +277,10 @@ def momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
 
 
 @njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
-def continuity_and_velocity_gradient(Q, rho, nbr, mech, h, dim, correct, L, drho, te_sum):
-    """Second pair pass, on (x^n, v^{n+1/2}) packed in ``Q`` (KIN_WIDTH_2D rows for dim <= 2,
-    KIN_WIDTH_3D for 3D; the pair loop without z components in 1D/2D):
+def density_rate_and_velocity_gradient_packed(Q, rho, nbr, mech, h, dim, correct, L, drho, te_sum):
+    """Second pair pass (the continuity pass), on (x^n, v^{n+1/2}) packed in ``Q`` by the
+    momentum pass (KIN_WIDTH_2D rows for dim <= 2, KIN_WIDTH_3D for 3D; the pair loop without z
+    components in 1D/2D); the fused form of ``kernels.solid.density_rate_and_velocity_gradient``:
     continuity drho_i/dt = sum_j m_j v_ij.grad W, velocity gradient l_i = -sum_j V_j v_ij (x)
     grad W (times M_i^-1 when ``correct``: then drho = -rho tr l, -div v = -tr l), into ``L``,
     ``drho``, ``te_sum``."""
@@ -441,28 +443,40 @@ def advance_particles(L, drho, te_sum, dt, mech, x, v, rho, S, strain, T, plasti
 
 
 @njit(cache=True)
-def leapfrog_step(x, v, rho, S, strain, T, plastic, eps_p, mass, rho0, K, alpha, T0, E, nu, mu, c_v,
-                  yield_stress, model, nl_a, nl_b, mech, nbr, h, dim, correct, beta1, beta2, gamma,
-                  nbar, w_dp, gravity, damping, s_m, fixed_mask, fixed_v, any_fixed, te_coef, dt,
-                  P, Q, acc, drho, L, te_sum, gnorm=1.0):
+def leapfrog_step(state, material, neighbours, scheme, bc, dt, scratch):
     """One leapfrog step of the solid (docs/tmc-sph.md), in place:
     sigma^n -> a^n -> v^{n+1/2} -> (l, drho, div v) on (x^n, v^{n+1/2}) -> rho, S, T, x at n+1.
-    ``P``, ``Q``: work arrays of MOM_WIDTH_* / KIN_WIDTH_* columns (3D widths when dim = 3)."""
+    The groups (plain tuples, fields as named in ``kernels.solid_args``): ``state``
+    SolidState (advanced in place), ``material`` SolidMaterial, ``neighbours`` Neighbours (all
+    slots are read: ``cnt`` is not used), ``scheme`` SchemeParams, ``bc`` VelocityBC,
+    ``scratch`` FusedScratch (``P``, ``Q``: work arrays of MOM_WIDTH_* / KIN_WIDTH_* columns, 3D
+    widths when dim = 3; see ``work_arrays``)."""
+    st = SolidState(*state)
+    mat = SolidMaterial(*material)
+    nbr = Neighbours(*neighbours).nbr
+    sp = SchemeParams(*scheme)
+    b = VelocityBC(*bc)
+    w = FusedScratch(*scratch)
+    mech, h, dim = mat.mech, sp.h, sp.dim
     wide = dim == 3
-    pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s_m, wide, P)
+    pack_stress_state(st.x, st.v, st.rho, mat.mass, st.S, st.T, mat.rho0, mat.K, mat.alpha, mat.T0, mat.E,
+                      mat.c_v, mech, sp.s_m, wide, w.P)
     if wide:
-        momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, gravity, damping, s_m,
-                             v, fixed_mask, fixed_v, any_fixed, dt, acc, Q, gnorm)
+        momentum_and_kick_3d(w.P, nbr, mech, h, dim, sp.beta1, sp.beta2, sp.gamma, sp.nbar, sp.w_dp, sp.gravity,
+                             sp.damping, sp.s_m, st.v, b.fixed_mask, b.fixed_v, b.any_fixed, dt, w.acc, w.Q,
+                             sp.gnorm)
     else:
-        momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, gravity, damping, s_m,
-                             v, fixed_mask, fixed_v, any_fixed, dt, acc, Q, gnorm)
-    continuity_and_velocity_gradient(Q, rho, nbr, mech, h, dim, correct, L, drho, te_sum)
-    advance_particles(L, drho, te_sum, dt, mech, x, v, rho, S, strain, T, plastic, eps_p, mu, nu, yield_stress,
-                      model, nl_a, nl_b, te_coef)
+        momentum_and_kick_2d(w.P, nbr, mech, h, dim, sp.beta1, sp.beta2, sp.gamma, sp.nbar, sp.w_dp, sp.gravity,
+                             sp.damping, sp.s_m, st.v, b.fixed_mask, b.fixed_v, b.any_fixed, dt, w.acc, w.Q,
+                             sp.gnorm)
+    density_rate_and_velocity_gradient_packed(w.Q, st.rho, nbr, mech, h, dim, sp.correct, w.L, w.drho, w.te_sum)
+    advance_particles(w.L, w.drho, w.te_sum, dt, mech, st.x, st.v, st.rho, st.S, st.strain, st.T, st.plastic,
+                      st.eps_p, mat.mu, mat.nu, mat.yield_stress, mat.model, mat.nl_a, mat.nl_b, mat.te_coef)
 
 
 def work_arrays(n: int, dim: int) -> tuple[np.ndarray, np.ndarray]:
-    """The packed rows ``leapfrog_step`` needs for n particles in ``dim`` dimensions."""
+    """The packed rows ``leapfrog_step`` needs for n particles in ``dim`` dimensions (the
+    ``P``, ``Q`` of its FusedScratch)."""
     if dim == 3:
         return np.zeros((n, MOM_WIDTH_3D)), np.zeros((n, KIN_WIDTH_3D))
     return np.zeros((n, MOM_WIDTH_2D)), np.zeros((n, KIN_WIDTH_2D))

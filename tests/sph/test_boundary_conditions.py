@@ -288,7 +288,7 @@ def test_time_dependent_prescribed_velocity_integrates_to_its_displacement():
     """velocity_boundaries[].scale: the right end of a bar moves at f(t) v0 (f ramps 0 -> 1 over t1,
     then holds): its displacement is v0 (t1/2 + t - t1), exact for the midpoint velocity on
     linear segments (the step grid hits t1); the held left end does not move."""
-    from sphsolver.coupled import CoupledRunner, initial_state, mechanical_limit
+    from sphsolver.coupled import CoupledSystem, initial_state, mechanical_limit
 
     L, n, v0 = 0.1, 11, 0.02
     dx = L / (n - 1)
@@ -302,17 +302,17 @@ def test_time_dependent_prescribed_velocity_integrates_to_its_displacement():
     sc = Scene.model_validate(doc)
     ps = build_particles(sc, None)
     op = build_thermal_operator(ps, [], sc.numerics.laplacian)
-    runner = CoupledRunner(ps, sc.numerics, op.src, sc.numerics.laplacian, sc.time.dt_fraction,
+    system = CoupledSystem(ps, sc.numerics, op.src, sc.numerics.laplacian, sc.time.dt_fraction,
                            op.stability_limit()[0])
     st = initial_state(ps)
-    runner.rebuild(st)
+    system.rebuild(st)
     dt_lim = mechanical_limit(ps, st, sc.numerics.cfl)
     t1, t_end = 2e-5, 5e-5
     nsteps = int(math.ceil(t_end / (0.5 * dt_lim) / 5.0)) * 5      # t1 = 2/5 t_end on the step grid
     dt = t_end / nsteps
     x0 = st.x.copy()
     for _ in range(nsteps):
-        runner.step(st, dt, np.inf, False)
+        system.step(st, dt, np.inf, False)
     right = np.isclose(ps.x[:, 0], L)
     left = np.isclose(ps.x[:, 0], 0.0)
     want = v0 * (0.5 * t1 + (t_end - t1))

@@ -6,7 +6,7 @@ import pytest
 
 from mdsph.config import validate
 from mdsph.errors import InstabilityError, StabilityLimitError
-from sphsolver.coupled import CoupledRunner, initial_state, mechanical_limit
+from sphsolver.coupled import CoupledSystem, initial_state, mechanical_limit
 from sphsolver.particles import build_particles
 from sphsolver.scene import Scene
 from sphsolver.simulate import run_scene
@@ -39,28 +39,42 @@ def scene_of(d):
     return validate(Scene, d, "<test>")
 
 
-def runner_for(d):
+def system_for(d):
     sc = scene_of(d)
     ps = build_particles(sc)
     op = build_thermal_operator(ps, [], sc.numerics.laplacian)
     lim, _ = op.stability_limit()
-    return sc, ps, CoupledRunner(ps, sc.numerics, op.src, sc.numerics.laplacian, sc.time.dt_fraction, lim)
+    return sc, ps, CoupledSystem(ps, sc.numerics, op.src, sc.numerics.laplacian, sc.time.dt_fraction, lim)
+
+
+def test_state_and_groups_follow_the_kernels_argument_layout():
+    """CoupledState.solid_state() and the system's prebuilt groups hold their arrays in the
+    field order of kernels.solid_args (the kernels name the fields by that order)."""
+    from sphsolver.kernels.solid_args import FusedScratch, SchemeParams, SolidMaterial, SolidState
+
+    sc, ps, system = system_for(plate(n=5))
+    st = initial_state(ps)
+    assert len(st.solid_state()) == len(SolidState._fields)
+    assert all(a is getattr(st, f) for a, f in zip(st.solid_state(), SolidState._fields))
+    assert len(system.material) == len(SolidMaterial._fields) and system.material[1] is system.mass
+    assert len(system.scheme) == len(SchemeParams._fields) and system.scheme[-1] is system.gravity
+    assert [id(a) for a in system.scratch] == [id(getattr(system, f)) for f in FusedScratch._fields]
 
 
 def test_thermoelastic_heating_under_uniform_compression():
     """Prescribed v = G x (tr G < 0): rho c dT/dt = -3 K alpha T0 tr(G) at every particle."""
     d = plate(n=15, alpha=2.3e-5, T=300.0, Tref=300.0)
-    sc, ps, runner = runner_for(d)
+    sc, ps, system = system_for(d)
     G = np.array([[-2.0, 0.3], [0.1, -1.0]]) * 1e-2      # 1/s
-    runner.v_fixed_mask[:, :2] = True
-    runner.v_fixed[:, :2] = ps.x @ G.T
-    runner.any_fixed_v = True
+    system.v_fixed_mask[:, :2] = True
+    system.v_fixed[:, :2] = ps.x @ G.T
+    system.any_fixed_v = True
     st = initial_state(ps)
-    st.v[:] = runner.v_fixed
-    runner.rebuild(st)
+    st.v[:] = system.v_fixed
+    system.rebuild(st)
     dt, n = 1e-4, 50
     for _ in range(n):
-        runner.step(st, dt, heat_dt_max=1e9, force_heat=False)
+        system.step(st, dt, heat_dt_max=1e9, force_heat=False)
     K = 70e9 / (3 * (1 - 0.6))
     expected = -3 * K * 2.3e-5 * 300.0 * np.trace(G) / (2700.0 * 900.0) * dt * n
     np.testing.assert_allclose(st.T - 300.0, expected, rtol=2e-3)
@@ -154,7 +168,7 @@ def test_energy_conserved_without_viscosity_and_dissipated_with_it():
 
 def test_dt_above_the_mechanical_limit_is_refused_and_below_runs():
     d = plate(n=11, end=2e-5)
-    sc, ps, runner = runner_for(d)
+    sc, ps, system = system_for(d)
     limit = mechanical_limit(ps, initial_state(ps), sc.numerics.cfl)
     with pytest.raises(StabilityLimitError, match="mechanical stability limit"):
         run_scene(scene_of({**d, "time": {**d["time"], "dt": 1.1 * limit}}), _tmp(), quiet=True)

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from sphsolver.kernels.solid import (cauchy_stress, continuity_and_velocity_gradient,
+from sphsolver.kernels.solid import (cauchy_stress, density_rate_and_velocity_gradient,
                                      effective_uniaxial_strain, momentum_rate,
                                      update_deviatoric_stress, von_mises)
 from sphsolver.neighbours import build_neighbour_slots
@@ -30,13 +30,13 @@ def pass1(x, v, correct, h_over_dx=1.8, rho=1000.0):
     mass = rho * dx ** dim * np.ones(n)
     drho, L, te = np.zeros(n), np.zeros((n, 3, 3)), np.zeros(n)
     pad = lambda a: np.pad(a, ((0, 0), (0, 3 - dim)))  # noqa: E731  kernels take (N, 3)
-    continuity_and_velocity_gradient(pad(x), pad(v), rho_a, mass, np.ones(n, bool), nbr, cnt, h, dim, correct,
+    density_rate_and_velocity_gradient(pad(x), pad(v), rho_a, mass, np.ones(n, bool), nbr, cnt, h, dim, correct,
                                      drho, L, te)
     return drho, L, te
 
 
 @pytest.mark.parametrize("dim", [1, 2, 3])
-def test_continuity_and_velocity_gradient_exact_for_linear_fields(dim):
+def test_density_rate_and_velocity_gradient_exact_for_linear_fields(dim):
     """v = G x: the corrected l equals G at every particle (free surfaces included), and
     drho/dt = -rho tr G (continuity), te_sum = -div v."""
     rng = np.random.default_rng(1)

@@ -12,6 +12,8 @@ import pytest
 
 from sphsolver.kernels.lucy import lucy_w
 from sphsolver.kernels.solid import mechanical_step
+from sphsolver.kernels.solid_args import (FusedScratch, ReferenceScratch, SchemeParams, SolidMaterial, SolidState,
+                                          VelocityBC)
 from sphsolver.kernels.solid_step import leapfrog_step, work_arrays
 from sphsolver.neighbours import build_neighbour_slots
 
@@ -66,30 +68,36 @@ def body(dim, seed, model_mix, thermal_only):
     return state, par
 
 
+def groups(st, p, correct, beta, gamma, damping, s_m, gravity):
+    """The step kernels' argument groups (kernels.solid_args), as plain tuples."""
+    state = tuple(SolidState(**st))
+    material = tuple(SolidMaterial(**{f: p[f] for f in SolidMaterial._fields}))
+    scheme = tuple(SchemeParams(h=p["h"], dim=p["dim"], correct=correct, gnorm=1.0, beta1=beta, beta2=beta,
+                                gamma=gamma, nbar=p["nbar"], w_dp=p["w_dp"], damping=damping, s_m=s_m,
+                                gravity=gravity))
+    bc = tuple(VelocityBC(fixed_mask=p["fixed_mask"], fixed_v=p["fixed_v"], any_fixed=True))
+    return state, material, (p["nbr"], p["cnt"]), scheme, bc
+
+
 def run_reference(st, p, steps, dt, correct, beta, gamma, damping, s_m, gravity):
     n = st["x"].shape[0]
-    w = [np.zeros(n), np.zeros((n, 3, 3)), np.zeros(n), np.zeros(n), np.zeros((n, 3)), np.zeros(n),
-         np.zeros((n, 3, 3)), np.zeros(n), np.zeros((n, 3, 3))]
+    w = ReferenceScratch(p=np.zeros(n), sigma=np.zeros((n, 3, 3)), sigma_th=np.zeros(n), cs=np.zeros(n),
+                         acc=np.zeros((n, 3)), drho=np.zeros(n), L=np.zeros((n, 3, 3)), te_sum=np.zeros(n),
+                         rate=np.zeros((n, 3, 3)))
+    args = groups(st, p, correct, beta, gamma, damping, s_m, gravity)
     for _ in range(steps):
-        mechanical_step(st["x"], st["v"], st["rho"], st["S"], st["strain"], st["T"], st["plastic"], st["eps_p"],
-                        p["mass"], p["rho0"], p["K"], p["alpha"], p["T0"], p["E"], p["nu"], p["mu"], p["c_v"],
-                        p["yield_stress"], p["model"], p["nl_a"], p["nl_b"], p["mech"], p["nbr"], p["cnt"], p["h"],
-                        p["dim"], correct, beta, beta, gamma, p["nbar"], p["w_dp"], gravity, damping, s_m,
-                        p["fixed_mask"], p["fixed_v"], True, p["te_coef"], dt, *w)
-    return w[4]
+        mechanical_step(*args, dt, tuple(w))
+    return w.acc
 
 
 def run_fused(st, p, steps, dt, correct, beta, gamma, damping, s_m, gravity):
     n = st["x"].shape[0]
     P, Q = work_arrays(n, p["dim"])
-    acc, drho, L, te = np.zeros((n, 3)), np.zeros(n), np.zeros((n, 3, 3)), np.zeros(n)
+    w = FusedScratch(P=P, Q=Q, acc=np.zeros((n, 3)), drho=np.zeros(n), L=np.zeros((n, 3, 3)), te_sum=np.zeros(n))
+    args = groups(st, p, correct, beta, gamma, damping, s_m, gravity)
     for _ in range(steps):
-        leapfrog_step(st["x"], st["v"], st["rho"], st["S"], st["strain"], st["T"], st["plastic"], st["eps_p"],
-                      p["mass"], p["rho0"], p["K"], p["alpha"], p["T0"], p["E"], p["nu"], p["mu"], p["c_v"],
-                      p["yield_stress"], p["model"], p["nl_a"], p["nl_b"], p["mech"], p["nbr"], p["h"], p["dim"],
-                      correct, beta, beta, gamma, p["nbar"], p["w_dp"], gravity, damping, s_m,
-                      p["fixed_mask"], p["fixed_v"], True, p["te_coef"], dt, P, Q, acc, drho, L, te)
-    return acc
+        leapfrog_step(*args, dt, tuple(w))
+    return w.acc
 
 
 CASES = [

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from mdsph.config import validate
-from sphsolver.coupled import CoupledRunner, initial_state, mechanical_limit
+from sphsolver.coupled import CoupledSystem, initial_state, mechanical_limit
 from sphsolver.particles import build_particles
 from sphsolver.scene import Scene
 from sphsolver.thermal import build_thermal_operator
@@ -44,9 +44,9 @@ def measured_speed(dim, n, h_over_dx=1.8, correction=True):
     sc = validate(Scene, d, "<test>")
     ps = build_particles(sc)
     op = build_thermal_operator(ps, [], sc.numerics.laplacian)
-    runner = CoupledRunner(ps, sc.numerics, op.src, sc.numerics.laplacian, sc.time.dt_fraction, 1e9)
+    system = CoupledSystem(ps, sc.numerics, op.src, sc.numerics.laplacian, sc.time.dt_fraction, 1e9)
     st = initial_state(ps)
-    runner.rebuild(st)
+    system.rebuild(st)
     dt = 0.3 * mechanical_limit(ps, st, sc.numerics.cfl)
     centre = np.all(np.abs(ps.x[:, 1:] - 0.5 * np.asarray(width)) <= 0.51 * dx, axis=1) if dim > 1 else \
         np.ones(ps.n, dtype=bool)
@@ -56,11 +56,11 @@ def measured_speed(dim, n, h_over_dx=1.8, correction=True):
     t = 0.0
     ts, fronts = [], []
     while t < 0.75 * L / C:
-        runner.step(st, dt, heat_dt_max=1e9, force_heat=False)
+        system.step(st, dt, heat_dt_max=1e9, force_heat=False)
         t += dt
         if t < 0.25 * L / C:
             continue
-        v = runner.synchronized_velocity(st)[line, 0]
+        v = system.synchronized_velocity(st)[line, 0]
         k = int(np.argmax(v < 0.5 * V))          # first particle behind the front
         if k == 0:
             continue
