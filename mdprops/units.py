@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 AVOGADRO = 6.02214076e23
-KB_SI = 1.380649e-23                 # J/K
 KCAL_PER_MOL = 4184.0 / AVOGADRO     # J per (kcal/mol)
 ANGSTROM = 1e-10                     # m
 FS = 1e-15                           # s
@@ -11,14 +10,3 @@ GRAM_PER_MOL = 1e-3 / AVOGADRO       # kg per (g/mol)
 G_PER_CM3 = 1000.0                   # kg/m^3
 KB_REAL = 0.0019872067               # kcal/(mol K) (LAMMPS force->boltz in real units)
 
-
-def s_to_fs(t: float) -> float:
-    return t / FS
-
-
-def pa_to_atm(p: float) -> float:
-    return p / ATM
-
-
-def m_to_angstrom(x: float) -> float:
-    return x / ANGSTROM

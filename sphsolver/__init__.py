@@ -3,6 +3,7 @@ solvers (TMC-SPH), and reference solvers (analytical series, finite differences)
 
 Layout: ``kernels/`` holds the numba-compiled physics over plain arrays; ``scene`` the
 validated scene model; ``particles`` turns a scene into arrays; ``thermal`` drives the heat
-solver; ``output`` writes H5MD/VTU/PVD; ``analytical`` the closed-form references.
+solver and ``coupled`` the thermo-mechanical system; ``output`` writes H5MD/VTU/PVD and reads
+particles.h5 back; ``analytical`` the closed-form references.
 """
 from . import _threads  # noqa: F401  (sets a non-spinning threading layer before numba starts)

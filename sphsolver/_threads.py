@@ -82,7 +82,7 @@ class ThreadGovernor:
         self.changes = 0
         self.thread_seconds = {}
         self._clock = time.perf_counter
-        self._t0 = self._t_last = self._clock()
+        self._t_last = self._clock()
         self._sample = self._read()
 
     @staticmethod

@@ -37,11 +37,11 @@ def slab_series(x, t: float, length: float, t_initial: float, t_boundary: float,
     return t_boundary + 4.0 * (t_initial - t_boundary) / np.pi * s
 
 
-def thermal_stress(temperature, bulk_modulus: float, alpha: float, t_reference: float):
+def thermal_stress(temperature, bulk_modulus: float, alpha: float, t_reference):
     """Thermal (isotropic) stress -3 K alpha (T - T_ref) [Pa], the paper's sigma^TH.
 
     The paper's Eq. (Analytical_soln_for_thermal_stress_2D) writes -3K alpha [T - (T0 - T_B)],
     which is not zero in the unperturbed initial state; we use T_ref = T0 (the stress-free
-    initial temperature), see docs/paper-deviations.md.
+    initial temperature), see docs/paper-deviations.md. ``t_reference``: a scalar or one per point.
     """
     return -3.0 * bulk_modulus * alpha * (np.asarray(temperature, dtype=float) - t_reference)

@@ -22,7 +22,7 @@ from .kernels.boundary_flux import (KIND_CONVECTION, KIND_HEAT_FLUX, KIND_RADIAT
                                     apply_held_temperatures, explicit_heat_steps_surface, surface_heat_linearised,
                                     surface_heat_power)
 from .thermal import theta_steps
-from .time_tables import series_table, series_value  # noqa: F401  (series_value: re-exported)
+from .time_tables import series_table
 
 KINDS = {"heat_flux": KIND_HEAT_FLUX, "convection": KIND_CONVECTION, "radiation": KIND_RADIATION}
 SIDES = {"xmin": (0, 0), "xmax": (0, 1), "ymin": (1, 0), "ymax": (1, 1), "zmin": (2, 0), "zmax": (2, 1)}

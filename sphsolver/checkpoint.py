@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import time
 from pathlib import Path
 
@@ -100,12 +99,3 @@ class Clock:
             self.last = now
             return True
         return False
-
-
-def fsync_dir(path: Path) -> None:  # pragma: no cover - best effort on POSIX
-    try:
-        fd = os.open(path, os.O_RDONLY)
-        os.fsync(fd)
-        os.close(fd)
-    except OSError:
-        pass

@@ -52,7 +52,6 @@ class BodyMesh:
     volume_groups: dict = field(default_factory=dict)    # name -> physical tag
     measure: float = 0.0            # mesh volume [m^3] (area [m^2] in 2D)
     boundary_measure: float = 0.0   # surface area [m^2] (perimeter [m] in 2D)
-    excluded_upper: list | None = None
 
 
 def _resolve(path: Path, scene_path, key: str = "") -> Path:
@@ -564,7 +563,7 @@ def _drop_thin(pts, dx, where, key, body_name, mesh):
 def fill_mesh_body(mesh: BodyMesh, dx: float, where: str, key: str, body_name: str,
                    exclude_upper=None) -> np.ndarray:
     """The body's particles; refuses a dx that leaves the mesh's features unresolved."""
-    from .cells import cell_extents, cell_volumes
+    from .cells import cell_volumes
 
     pts = lattice_inside(mesh, dx)
     if pts.shape[0] == 0:

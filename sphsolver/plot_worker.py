@@ -75,7 +75,6 @@ def start() -> bool:
 
 
 def draw(name: str, *args, **kwargs) -> None:
-    global _worker
     if _worker is not None:
         try:
             _worker[1].send((name, args, kwargs))

@@ -13,7 +13,7 @@ from mdsph.progress import info
 from mdsph.safeio import ensure_subdir
 
 from . import checkpoint as ckpt
-from .analytical import slab_series
+from .analytical import slab_series, thermal_stress
 from .output import STRESS_COMPONENTS, H5MDWriter, ResumeMismatch, VTUSeries, frame_times
 from .particles import ParticleSet
 from .scene import Scene
@@ -30,7 +30,7 @@ def reference_solution(scene: Scene, ps: ParticleSet, idx: np.ndarray, t: float)
     out = {"temperature": T}
     K, alpha = mat.bulk_modulus, mat.get("thermal_expansion")
     if K is not None and alpha is not None:
-        out["constrained_thermal_stress"] = -3.0 * K * alpha * (T - ps.T_ref[idx])
+        out["constrained_thermal_stress"] = thermal_stress(T, K, alpha, ps.T_ref[idx])
         out["thermal_strain"] = alpha * (T - ps.T_ref[idx])
     return out
 

@@ -215,7 +215,7 @@ def provenance_check(ins: dict[str, StageInput], allow_mixed: bool) -> dict:
                 f"{eq.summary_path} has final.data sha256 {_short(ref)}" if ref else
                 f"the equilibrate input {eq.summary_path} records no final.data sha256")
         raise ArtefactError(f"{head}, but " + "; ".join(bad) + " (re-run those stages from this equilibrate "
-                            f"output, point inputs.<stage> at matching runs, or set allow_mixed_provenance: true)")
+                            "output, point inputs.<stage> at matching runs, or set allow_mixed_provenance: true)")
     return report
 
 
