@@ -36,12 +36,40 @@ sys.path.insert(0, str(ROOT))
 from mdsph.config import load_config  # noqa: E402
 from sphsolver._threads import set_threads  # noqa: E402
 from sphsolver.analytical import slab_series  # noqa: E402
+from sphsolver.kernels.heat import explicit_heat_steps  # noqa: E402
 from sphsolver.particles import build_particles  # noqa: E402
 from sphsolver.scene import Scene  # noqa: E402
-from sphsolver.thermal import build_thermal_operator, run_explicit, run_implicit  # noqa: E402
+from sphsolver.thermal import build_thermal_operator, check_state, run_implicit  # noqa: E402
 
 TIMES = [0.0, 10.0, 100.0, 300.0, 500.0]
 SCENE = ROOT / "configs" / "sph" / "plate2d_heat.yaml"
+
+
+def run_explicit(op, T: np.ndarray, times: list[float], dt_max: float, on_output, *, x: np.ndarray,
+                 bounds: tuple[float, float] | None, chunk: int = 200) -> dict:
+    """Forward Euler through ``times`` (each hit exactly): the explicit kernel in chunks with
+    the state check, without the production driver's checkpoints and energy ledger
+    (sphsolver.simulate). Returns stats."""
+    work = np.empty_like(T)
+    step = 0
+    t = 0.0
+    for k, t_out in enumerate(times):
+        if t_out < t - 1e-12:
+            continue
+        if t_out > t:
+            span = t_out - t
+            nsteps = max(1, int(np.ceil(span / dt_max * (1 - 1e-12))))
+            dt = span / nsteps
+            done = 0
+            while done < nsteps:
+                m = min(chunk, nsteps - done)
+                explicit_heat_steps(T, work, op.nbr, op.cnt, op.a, op.src, dt, m)
+                done += m
+                step += m
+                check_state(T, step, t + done * dt, x, bounds)
+            t = t_out
+        on_output(k, t_out, T)
+    return {"steps": step}
 
 
 def midline_errors(ps, T_by_time):

@@ -18,7 +18,7 @@ import scipy.sparse.linalg as spla
 from mdsph.errors import ConfigError, InstabilityError
 
 from .heat_operator import build_heat_pairs
-from .kernels.heat import boundary_heat_power, explicit_heat_steps, heat_source_rate
+from .kernels.heat import boundary_heat_power, heat_source_rate
 from .particles import ParticleSet
 
 
@@ -128,35 +128,6 @@ def check_state(T: np.ndarray, step: int, t: float, x: np.ndarray, bounds: tuple
                 f"position {np.round(x[i], 6).tolist()} left the physical range [{lo:.6g}, {hi:.6g}] K "
                 f"(initial and held temperatures, widened by any heat source); reduce dt or check the scene; "
                 f"the last good output is kept")
-
-
-def run_explicit(op: ThermalOperator, T: np.ndarray, times: list[float], dt_max: float,
-                 on_output: Callable[[int, float, np.ndarray], None], *, x: np.ndarray,
-                 bounds: tuple[float, float] | None, chunk: int = 200,
-                 on_progress: Callable[[float], None] | None = None, t_start: float = 0.0) -> dict:
-    """Forward Euler from ``t_start`` through ``times`` (each hit exactly). Returns stats."""
-    work = np.empty_like(T)
-    step = 0
-    t = t_start
-    for k, t_out in enumerate(times):
-        if t_out < t - 1e-12:
-            continue
-        if t_out > t:
-            span = t_out - t
-            nsteps = max(1, int(np.ceil(span / dt_max * (1 - 1e-12))))
-            dt = span / nsteps
-            done = 0
-            while done < nsteps:
-                m = min(chunk, nsteps - done)
-                explicit_heat_steps(T, work, op.nbr, op.cnt, op.a, op.src, dt, m)
-                done += m
-                step += m
-                check_state(T, step, t + done * dt, x, bounds)
-                if on_progress is not None:
-                    on_progress(t + done * dt)
-            t = t_out
-        on_output(k, t_out, T)
-    return {"steps": step}
 
 
 def run_implicit(op: ThermalOperator, T: np.ndarray, times: list[float], *, scheme: str,
