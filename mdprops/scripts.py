@@ -97,24 +97,6 @@ def segment_script(ff, *, restart: str, timestep_fs: float, ensemble_cmd: str, s
     return "\n".join(cmds) + "\n"
 
 
-def deform_script(ff, *, data: str, timestep_fs: float, temperature: float, seed: int, axes: str,
-                  erate_per_fs: float, steps: int, thermo_every: int, pre_steps: int = 0,
-                  pre_tdamp_fs: float = 100.0) -> str:
-    """Production run of the tensile (axes='x') and bulk (axes='xyz') stages: NVE, Gaussian
-    velocities from ``seed``, box deformed at a constant engineering strain rate, atoms remapped."""
-    cmds = start_commands(ff, data=data)
-    cmds += [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
-    if pre_steps > 0:
-        cmds += thermo_commands(thermo_every)
-        cmds += [f"fix pre all nvt temp {temperature:g} {temperature:g} {pre_tdamp_fs:g}", f"run {int(pre_steps)}",
-                 "unfix pre", "reset_timestep 0"]
-    cmds += thermo_commands(thermo_every)
-    cmds.append("fix ens all nve")
-    spec = " ".join(f"{a} erate {erate_per_fs:.10g}" for a in axes)
-    cmds += [f"fix def all deform 1 {spec} remap x", f"run {int(steps)}"]
-    return "\n".join(cmds) + "\n"
-
-
 def lateral_barostat_fix(kind: str, *, p_atm: float, pdamp_fs: float, temperature: float, tdamp_fs: float,
                          thermostat: bool, modulus_atm: float) -> list[str]:
     """The time integration of uniaxial-stress tension: y and z barostatted at ``p_atm`` each
@@ -183,29 +165,6 @@ def chained_npt_scripts(ff, *, start_data: Optional[str] = None, start_restart: 
     return "\n".join(fresh) + "\n", "\n".join(res) + "\n"
 
 
-def conductivity_script(ff, *, data: str, timestep_fs: float, temperature: float, seed: int,
-                        equil_steps: int, tdamp_fs: float, exchange_every: int, nbins: int, swaps: int,
-                        production_steps: int, sample_every: int, block_steps: int, thermo_every: int,
-                        profile_file: str, kb: float) -> str:
-    """Muller-Plathe rNEMD along z: NVT equilibration, then NVE with kinetic-energy swaps between
-    the bottom (cold) and middle (hot) slab, temperature profile averaged in ``nbins`` z-chunks."""
-    cmds = start_commands(ff, data=data)
-    cmds += [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
-    cmds += thermo_commands(thermo_every)
-    if equil_steps > 0:
-        cmds += [f"fix eq all nvt temp {temperature:g} {temperature:g} {tdamp_fs:g}", f"run {int(equil_steps)}",
-                 "unfix eq"]
-    cmds += ["reset_timestep 0", "fix ens all nve",
-             f"fix mp all thermal/conductivity {int(exchange_every)} z {int(nbins)} swap {int(swaps)}",
-             "compute ke all ke/atom", f"variable tatom atom c_ke/(1.5*{kb:.10g})",
-             f"compute layers all chunk/atom bin/1d z lower {1.0 / nbins:.12g} units reduced",
-             f"fix prof all ave/chunk {int(sample_every)} {int(block_steps // sample_every)} {int(block_steps)} "
-             f"layers v_tatom file {profile_file}"]
-    cmds += thermo_commands(thermo_every, extra="f_mp")
-    cmds += [f"run {int(production_steps)}"]
-    return "\n".join(cmds) + "\n"
-
-
 def conductivity_chain_scripts(ff, *, data: str, timestep_fs: float, temperature: float, seed: int,
                                equil_steps: int, tdamp_fs: float, exchange_every: int, nbins: int, swaps: int,
                                production_steps: int, sample_every: int, block_steps: int, thermo_every: int,
@@ -265,22 +224,3 @@ def conductivity_chain_scripts(ff, *, data: str, timestep_fs: float, temperature
     res += [TIMER_MARK, f"run {int(production_steps)} upto start 0 stop {int(production_steps)}"] + fin
     out["production"] = ("\n".join(fresh) + "\n", "\n".join(res) + "\n")
     return out
-
-
-def expansion_script(ff, *, start_data: Optional[str], start_restart: Optional[str], timestep_fs: float,
-                     t0: float, t1: float, p_atm: float, tdamp_fs: float, pdamp_fs: float, ramp_steps: int,
-                     hold_steps: int, thermo_every: int, seed: Optional[int], out_data: Optional[str],
-                     couple: str = "iso") -> str:
-    """NPT run: temperature ramped t0 -> t1 over ``ramp_steps``, then held at t1 for ``hold_steps``."""
-    cmds = start_commands(ff, data=start_data, restart=start_restart)
-    cmds += [f"timestep {timestep_fs:g}"]
-    if seed is not None:
-        cmds.append(velocity_command(t0, seed))
-    cmds += thermo_commands(thermo_every)
-    if ramp_steps > 0:
-        cmds += [ensemble_fix("npt", t0, t1, tdamp_fs, p_atm, p_atm, pdamp_fs, couple, "ramp"),
-                 f"run {int(ramp_steps)}", "unfix ramp"]
-    cmds += [ensemble_fix("npt", t1, t1, tdamp_fs, p_atm, p_atm, pdamp_fs, couple, "hold"), f"run {int(hold_steps)}"]
-    if out_data:
-        cmds += [f"write_data {out_data} nocoeff"]
-    return "\n".join(cmds) + "\n"
