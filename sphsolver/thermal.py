@@ -1,6 +1,7 @@
-"""Thermal SPH driver: build the conduction operator once (static particles), then
-integrate explicitly (forward Euler, numba) or implicitly (Crank-Nicolson / backward
-Euler with a sparse LU factorisation, scipy).
+"""Thermal SPH: the conduction operator, built once (static particles), its stability limit
+and energy terms, and the implicit integration (Crank-Nicolson / backward Euler with a sparse
+LU factorisation, scipy). The explicit integration (forward Euler, numba kernels) is driven by
+``sphsolver.simulate`` (checkpoints, energy ledger) and ``sphsolver.coupled`` (sub-cycled).
 
 The semi-discrete system is dT/dt = A T + s with A_ij = a_ij (i != j), A_ii = -sum_j a_ij
 (a_ij from :func:`~sphsolver.kernels.heat.assemble_conduction_coefficients`) and s the
