@@ -10,8 +10,9 @@ cluster: to whichever job has time). The next submission reads the newest restar
 continues with ``run END upto start BEGIN stop END`` (so ``fix deform`` and ramps continue
 exactly as in one run). Files of a chained run ``NAME``:
 
-* ``NAME.in``: the input of an uninterrupted run (identity: a finished run is reused only when
-  this input is unchanged); ``NAME.pK.in/.log``: the submissions; ``chain.json``: their start
+* ``NAME.in``: the input of an uninterrupted run without its output-only commands (identity: a
+  finished run is reused, an unfinished one resumed, only when this input is unchanged);
+  ``traj.K.dump``: the atom positions part K dumped (when a trajectory is asked for); ``NAME.pK.in/.log``: the submissions; ``chain.json``: their start
   steps; ``ckpt/NAME.<step>.restart``: checkpoints (the newest kept); ``done.json`` when done.
 
 The thermo rows of the parts are stitched by :func:`chained_thermo`: each part's rows up to the
@@ -44,6 +45,9 @@ from .settings import RunSettings
 TIMER_MARK = "# mdsph: wall-time budget"
 RESTART_MARK = "{RESTART}"
 PART_MARK = "{PART}"
+#: end of a command that only writes output (dump, dump_modify): not part of the run's identity,
+#: so a run started before a trajectory was asked for resumes with one (and the other way round)
+OUTPUT_MARK = "# mdsph: output only"
 
 
 def budget_s(settings: RunSettings) -> Optional[int]:
@@ -125,7 +129,8 @@ class ChainSequence:
 
 
 def _wipe(wd: Path, name: str) -> None:
-    for p in list(wd.glob(f"{name}.p*.*")) + [wd / "chain.json", wd / "done.json", wd / f"{name}.step"]:
+    for p in list(wd.glob(f"{name}.p*.*")) + list(wd.glob("traj.*.dump")) + [wd / "chain.json", wd / "done.json",
+                                                                              wd / f"{name}.step"]:
         if p.exists():
             p.unlink()
     shutil.rmtree(wd / "ckpt", ignore_errors=True)
@@ -142,7 +147,7 @@ def supersede_stale_run(wd: Path, name: str, new_input: str) -> Optional[str]:
     old = inp.read_text()
     if old == new_input:
         return None
-    moved = [p for p in list(wd.glob(f"{name}.p*.*")) + [inp, wd / "chain.json", wd / "done.json",
+    moved = [p for p in list(wd.glob(f"{name}.p*.*")) + list(wd.glob("traj.*.dump")) + [inp, wd / "chain.json", wd / "done.json",
                                                           wd / f"{name}.step", wd / "ckpt"] if p.exists()]
     dest = wd / "superseded" / time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     dest.mkdir(parents=True, exist_ok=True)
@@ -158,8 +163,16 @@ def supersede_stale_run(wd: Path, name: str, new_input: str) -> Optional[str]:
             f"is kept in {dest}")
 
 
+def strip_output_only(script: str) -> str:
+    """``script`` without its output-only commands (lines ending in :data:`OUTPUT_MARK`)."""
+    return "".join(ln for ln in script.splitlines(keepends=True) if not ln.rstrip().endswith(OUTPUT_MARK))
+
+
 def identity(run: ChainedRun) -> str:
-    return run.script.replace(TIMER_MARK + "\n", "")
+    """The input that identifies a run (``NAME.in``): the fresh script without the wall-time
+    budget marker and without output-only commands (a trajectory dump does not change the
+    dynamics, so adding or dropping one never voids a run's checkpoints)."""
+    return strip_output_only(run.script.replace(TIMER_MARK + "\n", ""))
 
 
 def run_part(run: ChainedRun, on_step: Optional[Callable[[int], None]] = None, deadline: Optional[float] = None):

@@ -134,33 +134,18 @@ def plan_stage(stage: str, cfg, atoms: Optional[int] = None) -> StagePlan:
                      "block boundaries (block_steps)")
         return StagePlan(stage, run, tasks, notes, concurrent=False)
     if stage == "expansion":
-        from . import scripts
-        from .chain import checkpoint_interval
-        from .units import ATM, FS
+        from .stages.expansion import build_runs
 
-        common = dict(timestep_fs=cfg.timestep_s / FS, p_atm=cfg.pressure_Pa / ATM, tdamp_fs=cfg.tdamp_s / FS,
-                      pdamp_fs=cfg.pdamp_s / FS, couple=cfg.couple, thermo_every=cfg.thermo_every,
-                      restart_every=checkpoint_interval(cfg.run.restart_every, cfg.thermo_every))
-        t0 = cfg.reference_temperature_K
-        f, r = scripts.chained_npt_scripts(state.force_field, start_data=str(state.data), t0=t0, t1=t0, fix_id="hold",
-                                           begin=0, steps=cfg.reference_steps, seed=cfg.seed,
-                                           final=["write_data reference.data nocoeff"], **common)
+        ref, seqs = build_runs(cfg, state, work, 1, 1)
         tasks = [PlannedTask("reference T0", n, cfg.reference_steps,
-                             [("reference (first submission)", state.header() + f),
-                              ("reference (resubmission)", state.header() + r)])]
-        for T in cfg.temperatures_K:
+                             [("reference (first submission)", ref.script),
+                              ("reference (resubmission)", ref.resume)])]
+        for T, seq in zip(cfg.temperatures_K, seqs):
             inputs = []
-            if cfg.ramp_steps > 0:
-                f, r = scripts.chained_npt_scripts(
-                    state.force_field, start_data="<out>/work/reference/reference.data", t0=t0, t1=float(T),
-                    fix_id="ramp", begin=0, steps=cfg.ramp_steps, final=["write_restart final.restart"], **common)
-                inputs += [(f"T_{T:g}/ramp (first submission)", state.header() + f)]
-            start = dict(start_restart=f"<out>/work/T_{T:g}/ramp/final.restart") if cfg.ramp_steps > 0 else \
-                dict(start_data="<out>/work/reference/reference.data")
-            f, r = scripts.chained_npt_scripts(state.force_field, **start, t0=float(T), t1=float(T), fix_id="hold",
-                                               begin=cfg.ramp_steps, steps=cfg.hold_steps, **common)
-            inputs += [(f"T_{T:g}/hold (first submission)", state.header() + f),
-                       (f"T_{T:g}/hold (resubmission)", state.header() + r)]
+            for r in seq.runs:
+                inputs += [(f"T_{T:g}/{r.info['phase']} (first submission)", r.script)]
+                if r.info["phase"] == "hold":
+                    inputs += [(f"T_{T:g}/hold (resubmission)", r.resume)]
             tasks.append(PlannedTask(f"T {T:g} K", n, cfg.ramp_steps + cfg.hold_steps, inputs))
         notes.append("expansion: the reference run first, then the target temperatures as independent tasks "
                      "(each a chained ramp, then a chained hold)")

@@ -30,6 +30,18 @@ def thermo_commands(every: int, extra: str = "") -> list[str]:
             "thermo_modify norm no flush yes lost error", f"thermo {int(every)}"]
 
 
+def trajectory_commands(every: int, dump_file: str) -> list[str]:
+    """Atom positions every ``every`` steps (LAMMPS custom dump sorted by id; frames on multiples
+    of ``every``); output only, marked so (:data:`mdprops.chain.OUTPUT_MARK`): not part of a
+    chained run's identity. ``every`` <= 0: nothing."""
+    from .chain import OUTPUT_MARK
+
+    if every <= 0:
+        return []
+    return [f"dump traj all custom {int(every)} {dump_file} id type x y z {OUTPUT_MARK}",
+            f"dump_modify traj sort id {OUTPUT_MARK}"]
+
+
 def info_command(path: str) -> str:
     return f'print "natoms $(atoms) mass $(mass(all)) vol $(vol) lx $(lx) ly $(ly) lz $(lz) step $(step)" file {path} screen no'
 
@@ -135,19 +147,21 @@ def lateral_barostat_fix(kind: str, *, p_atm: float, pdamp_fs: float, temperatur
 def deform_chain_scripts(ff, *, data: str, timestep_fs: float, temperature: float, seed: int, axes: str,
                          erate_per_fs: float, steps: int, thermo_every: int, restart_every: int,
                          name: str = "run", pre_steps: int = 0, pre_tdamp_fs: float = 100.0,
-                         ensemble: Optional[Sequence[str]] = None) -> tuple[str, str]:
+                         ensemble: Optional[Sequence[str]] = None, dump_every: int = 0) -> tuple[str, str]:
     """(fresh, resume) inputs of one chained tensile/bulk run (:mod:`mdprops.chain`): the
     production run starts at step 0, writes ``ckpt/NAME.<step>.restart`` every ``restart_every``
     steps, may stop at a wall-time budget (``timer timeout``, inserted at the marker line) and
     then writes a restart; ``resume`` continues from ``{RESTART}`` with
     ``run N upto start 0 stop N`` and the same ``fix deform`` (whose start box LAMMPS keeps
     in the restart file), so the box follows the uninterrupted run exactly. ``ensemble``: the
-    integration fixes (default ``fix nve``; uniaxial stress: :func:`lateral_barostat_fix`)."""
-    from .chain import RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
+    integration fixes (default ``fix nve``; uniaxial stress: :func:`lateral_barostat_fix`).
+    ``dump_every`` > 0: atom positions of the production run to ``traj.{PART}.dump``."""
+    from .chain import PART_MARK, RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
 
     spec = " ".join(f"{a} erate {erate_per_fs:.10g}" for a in axes)
     ens = list(ensemble) if ensemble else ["fix ens all nve"]
     prod = ens + [f"fix def all deform 1 {spec} remap x"] + checkpoint_commands(name, restart_every)
+    prod += trajectory_commands(dump_every, f"traj.{PART_MARK}.dump")
     cmds = start_commands(ff, data=data)
     cmds += [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
     if pre_steps > 0:
@@ -165,15 +179,17 @@ def deform_chain_scripts(ff, *, data: str, timestep_fs: float, temperature: floa
 def chained_npt_scripts(ff, *, start_data: Optional[str] = None, start_restart: Optional[str] = None,
                         timestep_fs: float, t0: float, t1: float, p_atm: float, tdamp_fs: float, pdamp_fs: float,
                         couple: str, fix_id: str, begin: int, steps: int, thermo_every: int, restart_every: int,
-                        name: str = "run", seed: Optional[int] = None, final: Sequence[str] = ()) -> tuple[str, str]:
+                        name: str = "run", seed: Optional[int] = None, final: Sequence[str] = (),
+                        dump_every: int = 0) -> tuple[str, str]:
     """(fresh, resume) inputs of one chained NPT run (expansion): temperature t0 -> t1 over
     ``steps`` (a ramp, or a hold when t0 == t1), global steps ``begin`` ... ``begin + steps``;
-    ``final`` runs once the run is done (write_data / write_restart for the next run)."""
-    from .chain import RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
+    ``final`` runs once the run is done (write_data / write_restart for the next run);
+    ``dump_every`` > 0: atom positions to ``traj.{PART}.dump``."""
+    from .chain import PART_MARK, RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
 
     end = begin + steps
     body = thermo_commands(thermo_every) + [ensemble_fix("npt", t0, t1, tdamp_fs, p_atm, p_atm, pdamp_fs, couple, fix_id)]
-    body += checkpoint_commands(name, restart_every)
+    body += checkpoint_commands(name, restart_every) + trajectory_commands(dump_every, f"traj.{PART_MARK}.dump")
     fresh = start_commands(ff, data=start_data, restart=start_restart) + [f"timestep {timestep_fs:g}"]
     if seed is not None:
         fresh.append(velocity_command(t0, seed))
@@ -212,7 +228,8 @@ def conductivity_chain_scripts(ff, *, data: str, timestep_fs: float, temperature
                                restart_every: int, kb: float, equil_final: str = "final.restart",
                                equil_restart: Optional[str] = None, npt_steps: int = 0, p_atm: float = 1.0,
                                pdamp_fs: float = 1000.0, npt_tdamp_fs: Optional[float] = None,
-                               npt_restart: Optional[str] = None) -> dict[str, tuple[str, str]]:
+                               npt_restart: Optional[str] = None,
+                               dump_every: Optional[dict[str, int]] = None) -> dict[str, tuple[str, str]]:
     """Chained inputs of the conductivity stage: ``npt`` (NPT at ``temperature`` / ``p_atm``,
     steps 0 ... N, ends with ``final.restart``: the paper's "equilibrated at 300 K and 1 atm"),
     ``equil`` (NVT at the NPT's final box, steps 0 ... E, ends with a restart) and ``production``
@@ -220,9 +237,12 @@ def conductivity_chain_scripts(ff, *, data: str, timestep_fs: float, temperature
     the first phase present creates the velocities. Production checkpoints fall on block
     boundaries (``block_steps``), the profile of each submission goes to ``profile.{PART}.txt``
     and ``f_mp`` restarts at 0 in each submission (``chain.chained_thermo(cumulative=["f_mp"])``
-    adds the running totals)."""
+    adds the running totals). ``dump_every``: per phase, atom positions every so many steps to
+    ``traj.{PART}.dump`` (output only)."""
     from .chain import PART_MARK, RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
 
+    dump_every = dump_every or {}
+    traj = {k: trajectory_commands(dump_every.get(k, 0), f"traj.{PART_MARK}.dump") for k in ("npt", "equil", "production")}
     out = {}
     if npt_steps > 0:
         if npt_restart is None:
@@ -231,7 +251,7 @@ def conductivity_chain_scripts(ff, *, data: str, timestep_fs: float, temperature
             ff, start_data=data, timestep_fs=timestep_fs, t0=temperature, t1=temperature, p_atm=p_atm,
             tdamp_fs=npt_tdamp_fs or tdamp_fs, pdamp_fs=pdamp_fs, couple="iso", fix_id="npt", begin=0,
             steps=npt_steps, thermo_every=thermo_every, restart_every=restart_every, seed=seed,
-            final=["write_restart final.restart"])
+            final=["write_restart final.restart"], dump_every=dump_every.get("npt", 0))
 
     def start(kind_restart: Optional[str]) -> list[str]:
         """The start of a phase's fresh input: the previous phase's restart, or the data file
@@ -243,7 +263,7 @@ def conductivity_chain_scripts(ff, *, data: str, timestep_fs: float, temperature
     before_equil = npt_restart if npt_steps > 0 else None
     if equil_steps > 0:
         body = thermo_commands(thermo_every) + [f"fix eq all nvt temp {temperature:g} {temperature:g} {tdamp_fs:g}"]
-        body += checkpoint_commands("run", restart_every)
+        body += checkpoint_commands("run", restart_every) + traj["equil"]
         fin = finish_commands("run", equil_steps, [f"write_restart {equil_final}"])
         fresh = start(before_equil) + (["reset_timestep 0"] if before_equil else [])
         fresh += body + [TIMER_MARK, f"run {int(equil_steps)}"] + fin
@@ -257,7 +277,7 @@ def conductivity_chain_scripts(ff, *, data: str, timestep_fs: float, temperature
             f"fix prof all ave/chunk {int(sample_every)} {int(block_steps // sample_every)} {int(block_steps)} "
             f"layers v_tatom file profile.{PART_MARK}.txt"]
     prod += thermo_commands(thermo_every, extra="f_mp")
-    prod += checkpoint_commands("run", block_steps if restart_every > 0 else 0)
+    prod += checkpoint_commands("run", block_steps if restart_every > 0 else 0) + traj["production"]
     fin = finish_commands("run", production_steps)
     fresh = start(equil_restart if equil_steps > 0 else before_equil)
     fresh += ["reset_timestep 0"] + prod + [TIMER_MARK, f"run {int(production_steps)}"] + fin

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Optional
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from mdsph.artefacts import SCHEMA_VERSIONS, atomic_path, input_record, read_artefact, sha256_file
 from mdsph.config import InputPathField, StrictModel, validate
@@ -24,7 +24,42 @@ class StageBase(StrictModel):
     input: str = InputPathField(..., description="output directory (or summary.json) of the equilibrate stage")
     timestep_s: float = Field(1e-16, gt=0, description="MD time step (paper: 0.1 fs)")
     thermo_every: int = Field(100, ge=1, description="thermo output interval (steps)")
+    trajectory_every: Optional[int] = Field(
+        None, ge=0, description="steps between atom-position frames of each run's trajectory (trajectories/*.h5md, "
+                                "H5MD); a multiple of thermo_every; null: about 50 frames per run on the thermo "
+                                "grid; 0: no trajectory. Output only: changing it never voids a run's checkpoints")
     run: RunSettings = Field(default_factory=RunSettings)
+
+    @model_validator(mode="after")
+    def _trajectory_on_thermo_grid(self):
+        check_trajectory_every(self.trajectory_every, self.thermo_every)
+        return self
+
+
+def check_trajectory_every(every: Optional[int], thermo_every: int) -> None:
+    """A trajectory frame falls on a thermo step (its box and temperature are in the thermo output)."""
+    if every and every % thermo_every:
+        raise ValueError(f"trajectory_every ({every}) must be a multiple of thermo_every ({thermo_every}) "
+                         f"(0: no trajectory, null: the default)")
+
+
+def write_trajectories(out_dir: Path, topology: Path, trajectories: dict) -> tuple[dict, list[Path]]:
+    """``trajectories = {name: (pieces, every)}`` (:mod:`mdprops.trajectory`) ->
+    ``out_dir/trajectories/<name>.h5md`` each; returns the summary records ``{name: {file,
+    frames, first_step, last_step, every}}`` and the files written."""
+    from ..trajectory import write_h5md
+
+    recs, files = {}, []
+    for name, (pieces, every) in trajectories.items():
+        if not every:
+            continue
+        path = Path(out_dir) / "trajectories" / f"{name}.h5md"
+        rec = write_h5md(topology, pieces, path, every=every)
+        if rec["frames"]:
+            files.append(path)
+            rec = {"file": f"trajectories/{name}.h5md", **rec}
+        recs[name] = rec
+    return recs, files
 
 
 class EquilibratedState:

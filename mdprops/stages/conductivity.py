@@ -28,7 +28,8 @@ from ..engine import read_chunks
 from ..executor import map_tasks
 from ..settings import choose_threads
 from ..units import ANGSTROM, ATM, FS, KB_REAL, KCAL_PER_MOL
-from .common import EquilibratedState, StageBase, data_box, figure, reset_work, save_figure, write_h5
+from ..trajectory import chain_pieces, interval
+from .common import EquilibratedState, StageBase, data_box, figure, reset_work, save_figure, write_h5, write_trajectories
 
 
 class NptEquilibration(StrictModel):
@@ -75,12 +76,20 @@ class ConductivityConfig(StageBase):
         return self
 
 
+def phase_steps(cfg: ConductivityConfig) -> dict[str, int]:
+    """Steps of each phase that runs (npt, equil, production), in run order."""
+    out = {"npt": cfg.npt.steps if cfg.npt.active(cfg.smoke) else 0, "equil": cfg.equilibration_steps,
+           "production": cfg.production_steps}
+    return {k: v for k, v in out.items() if v > 0}
+
+
 def build_runs(cfg: ConductivityConfig, state, work: Path, nbins: int, threads: int) -> list[ChainedRun]:
     """The chained runs (equilibration, production) of the stage; nothing is run."""
     rs = task_settings(cfg.run).model_dump()
     equil_dir = work / "equil"
     npt_dir = work / "npt"
     npt_steps = cfg.npt.steps if cfg.npt.active(cfg.smoke) else 0
+    dump_every = {k: interval(cfg.trajectory_every, cfg.thermo_every, n) for k, n in phase_steps(cfg).items()}
     sc = scripts.conductivity_chain_scripts(
         state.force_field, data=str(Path(state.data).resolve()), timestep_fs=cfg.timestep_s / FS,
         temperature=cfg.temperature_K, seed=cfg.seed, equil_steps=cfg.equilibration_steps, tdamp_fs=cfg.tdamp_s / FS,
@@ -90,7 +99,7 @@ def build_runs(cfg: ConductivityConfig, state, work: Path, nbins: int, threads: 
         equil_restart=str((equil_dir / "final.restart").resolve()), npt_steps=npt_steps,
         p_atm=cfg.npt.pressure_Pa / ATM, pdamp_fs=(cfg.npt.pdamp_s or 1000 * cfg.timestep_s) / FS,
         npt_tdamp_fs=(cfg.npt.tdamp_s / FS) if cfg.npt.tdamp_s else None,
-        npt_restart=str((npt_dir / "final.restart").resolve()))
+        npt_restart=str((npt_dir / "final.restart").resolve()), dump_every=dump_every)
     runs = []
     if "npt" in sc:
         f, r = sc["npt"]
@@ -147,6 +156,9 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
     map_tasks(run_sequence, [ChainSequence(runs)], cfg.run, label=f"conductivity {cfg.name}", quiet=quiet,
               work=(state.n_atoms, total))
     wall = time.perf_counter() - t0
+    traj, traj_files = write_trajectories(out_dir, state.data, {
+        r.info["phase"]: (chain_pieces(Path(r.workdir), cfg.timestep_s),
+                          interval(cfg.trajectory_every, cfg.thermo_every, r.end - r.begin)) for r in runs})
     npt = npt_report(work / "npt", cfg, npt_steps, state) if npt_steps else {"enabled": False}
     prod_dir = work / "production"
     th = chained_thermo(prod_dir, cumulative=["f_mp"])
@@ -230,9 +242,9 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
                "slab_temperature_difference_std": dt_std,
                "hot_slab_temperature": float(np.mean(t_hot)), "cold_slab_temperature": float(np.mean(t_cold)),
                "kappa_slab_formula": kappa_slab, "fit_region": fit_region, "npt": npt,
-               "n_slabs": nbins, "area_m2": area, "lz_m": lz * ANGSTROM, "threads": threads,
+               "n_slabs": nbins, "area_m2": area, "lz_m": lz * ANGSTROM, "threads": threads, "trajectories": traj,
                "katom_steps_per_s": n * total / wall / 1e3 if wall > 1e-3 and total else None}
-    return {"results": results, "files": [Path(out_dir) / "data.h5", plot], "inputs": state.inputs()}
+    return {"results": results, "files": [Path(out_dir) / "data.h5", plot, *traj_files], "inputs": state.inputs()}
 
 
 def npt_report(npt_dir: Path, cfg: ConductivityConfig, steps: int, state) -> dict:

@@ -26,7 +26,8 @@ from ..cluster import is_batch, task_settings
 from ..executor import map_tasks
 from ..settings import choose_threads, choose_workers
 from ..units import ATM, FS
-from .common import EquilibratedState, StageBase, figure, reset_work, save_figure, write_h5
+from ..trajectory import chain_pieces, interval
+from .common import EquilibratedState, StageBase, figure, reset_work, save_figure, write_h5, write_trajectories
 
 
 class DeformBase(StageBase):
@@ -104,7 +105,8 @@ def build_seed_runs(cfg: DeformBase, state: EquilibratedState, work: Path, axes:
             seed=seed, axes=axes, erate_per_fs=erate_fs, steps=steps, thermo_every=cfg.thermo_every,
             restart_every=checkpoint_interval(cfg.run.restart_every, cfg.thermo_every),
             pre_steps=cfg.pre_equilibration_steps,
-            ensemble=cfg.ensemble() if isinstance(cfg, TensileConfig) else None)
+            ensemble=cfg.ensemble() if isinstance(cfg, TensileConfig) else None,
+            dump_every=interval(cfg.trajectory_every, cfg.thermo_every, steps))
         runs.append(ChainedRun(workdir=str(wd), name="run", script=state.header() + fresh,
                                resume=state.header() + resume, begin=0, end=steps, thermo_every=cfg.thermo_every,
                                settings=run_settings.model_dump(), threads=threads, info={"seed": seed}))
@@ -123,7 +125,10 @@ def _run_seeds(cfg: DeformBase, state: EquilibratedState, work: Path, axes: str,
     # the production run, stitched over its chained parts
     out = [chained_thermo(Path(t.workdir)) for t in tasks]
     parts = {str(seed): parts_of(Path(t.workdir)) for seed, t in zip(cfg.seeds, tasks)}
-    return out, wall, threads, workers, parts
+    every = interval(cfg.trajectory_every, cfg.thermo_every, steps)
+    traj = write_trajectories(work.parent, state.data, {
+        f"seed_{seed}": (chain_pieces(Path(t.workdir), cfg.timestep_s), every) for seed, t in zip(cfg.seeds, tasks)})
+    return out, wall, threads, workers, parts, traj
 
 
 def _check_seeds(cfg: DeformBase, config_path):
@@ -148,8 +153,8 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
     _check_seeds(cfg, config_path)
     state = EquilibratedState(cfg.input)
     work = reset_work(out_dir, force)
-    runs, wall, threads, workers, parts = _run_seeds(cfg, state, work, "x", cfg.steps, quiet, f"tensile {cfg.name}",
-                                                     config_path)
+    runs, wall, threads, workers, parts, (traj, traj_files) = _run_seeds(
+        cfg, state, work, "x", cfg.steps, quiet, f"tensile {cfg.name}", config_path)
     stress_mode = cfg.mode == "uniaxial_stress"
     ds, strains, stresses, lats = {}, [], [], []
     for seed, th in zip(cfg.seeds, runs):
@@ -189,7 +194,7 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
     ax.set_title(f"{cfg.name}: {what}, {cfg.strain_rate_per_s:g} /s")
     ax.legend(fontsize=7, ncol=2)
     plot = save_figure(fig, Path(out_dir) / "plots" / "stress_strain.png")
-    files = [Path(out_dir) / "data.h5", plot]
+    files = [Path(out_dir) / "data.h5", plot, *traj_files]
     n = state.n_atoms
     results = {"n_atoms": n, "timestep_s": cfg.timestep_s, "smoke": cfg.smoke or state.smoke,
                "force_field": state.force_field.describe(), "n_seeds": len(cfg.seeds), "mode": cfg.mode,
@@ -198,7 +203,7 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
                "small_strain_slope_Pa": slope, "small_strain_slope_seeds_Pa": seed_slopes,
                "small_strain_slope_seed_std_Pa": _spread(seed_slopes),
                "small_strain_slope_is": "E (Young's modulus)" if stress_mode else "C11 (constrained modulus, not E)",
-               "threads": threads, "workers": workers, "chain_parts": parts,
+               "threads": threads, "workers": workers, "chain_parts": parts, "trajectories": traj,
                "katom_steps_per_s": n * cfg.steps * len(cfg.seeds) / wall / 1e3 if wall > 0 else None}
     if stress_mode:
         nu = -_slope_window(grid, lat_mean, cfg.small_strain_max) if len(grid) >= 3 else float("nan")
@@ -230,8 +235,8 @@ def run_bulk(cfg: BulkConfig, out_dir: Path, *, quiet: bool = False, force: bool
     state = EquilibratedState(cfg.input)
     work = reset_work(out_dir, force)
     steps = cfg.n_steps()
-    runs, wall, threads, workers, parts = _run_seeds(cfg, state, work, "xyz", steps, quiet, f"bulk {cfg.name}",
-                                                     config_path)
+    runs, wall, threads, workers, parts, (traj, traj_files) = _run_seeds(
+        cfg, state, work, "xyz", steps, quiet, f"bulk {cfg.name}", config_path)
     ds, strains, press = {}, [], []
     for seed, th in zip(cfg.seeds, runs):
         rdt = cfg.strain_rate_per_s * cfg.timestep_s
@@ -265,6 +270,6 @@ def run_bulk(cfg: BulkConfig, out_dir: Path, *, quiet: bool = False, force: bool
                "max_volumetric_strain": float(grid.max()), "bulk_modulus_linear_Pa": k_est,
                "bulk_modulus_seeds_Pa": k_seeds,
                "bulk_modulus_seed_std_Pa": float(np.std(k_seeds, ddof=1)) if len(k_seeds) > 1 else None,
-               "threads": threads, "workers": workers, "chain_parts": parts,
+               "threads": threads, "workers": workers, "chain_parts": parts, "trajectories": traj,
                "katom_steps_per_s": n * steps * len(cfg.seeds) / wall / 1e3 if wall > 0 else None}
-    return {"results": results, "files": [Path(out_dir) / "data.h5", plot], "inputs": state.inputs()}
+    return {"results": results, "files": [Path(out_dir) / "data.h5", plot, *traj_files], "inputs": state.inputs()}

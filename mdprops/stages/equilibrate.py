@@ -29,7 +29,7 @@ from ..forcefield import MEMORY_KEYS, ForceField, ReaxFF
 from ..settings import RunSettings, choose_threads
 from ..structure import Structure, build_structure, replicate_of
 from ..units import ANGSTROM, ATM, FS, G_PER_CM3, GRAM_PER_MOL
-from .common import chemistry_check, figure, read_info, reset_work, save_figure, structure_check, write_h5
+from .common import check_trajectory_every, chemistry_check, figure, read_info, reset_work, save_figure, structure_check, write_h5
 
 Pair = Union[float, list[float]]
 
@@ -91,10 +91,15 @@ class EquilibrateConfig(StrictModel):
     segments: list[Segment] = Field(..., min_length=1, description="NVT/NPT segments in order (paper: NVT 500 K; NPT 500 K 1500 atm; ramp to 300 K 1 atm; NPT 300 K 1 atm)")
     thermo_every: int = Field(100, ge=1, description="trace sampling interval (steps)")
     trajectory_every: Optional[int] = Field(
-        None, ge=0, description="steps between trajectory frames (trajectory.h5md, atom positions); "
-                                "null: about 50 frames per segment on the thermo grid; 0: no trajectory")
+        None, ge=0, description="steps between trajectory frames (trajectory.h5md, atom positions); a multiple of "
+                                "thermo_every; null: about 50 frames per segment on the thermo grid; 0: no trajectory")
     tail_fraction: float = Field(0.2, gt=0, le=1, description="final density = mean +- std over this last fraction of the last segment")
     run: RunSettings = Field(default_factory=RunSettings)
+
+    @model_validator(mode="after")
+    def _trajectory_on_thermo_grid(self):
+        check_trajectory_every(self.trajectory_every, self.thermo_every)
+        return self
 
 
 @dataclass
@@ -119,10 +124,9 @@ def run_segment_part(task: SegmentTask, on_step=None) -> None:
 
 def trajectory_interval(cfg: EquilibrateConfig, k: int) -> int:
     """Steps between trajectory frames of segment ``k`` (0: none)."""
-    if cfg.trajectory_every is not None:
-        return int(cfg.trajectory_every)
-    every = cfg.thermo_every
-    return max(every, -(-cfg.segments[k].steps // 50 // every) * every)
+    from ..trajectory import interval
+
+    return interval(cfg.trajectory_every, cfg.thermo_every, cfg.segments[k].steps)
 
 
 def segment_input(cfg: EquilibrateConfig, k: int, begin: int, start: str, resume: bool,

@@ -24,7 +24,8 @@ from ..cluster import is_batch, task_settings
 from ..executor import map_tasks
 from ..settings import choose_threads, choose_workers
 from ..units import ANGSTROM, ATM, FS
-from .common import EquilibratedState, StageBase, figure, reset_work, save_figure, write_h5
+from ..trajectory import chain_pieces, interval
+from .common import EquilibratedState, StageBase, figure, reset_work, save_figure, write_h5, write_trajectories
 
 
 class ExpansionConfig(StageBase):
@@ -53,32 +54,28 @@ def _tail(th: dict, fraction: float) -> dict[str, float]:
     return out
 
 
-def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, force: bool = False,
-                  config_path: Optional[str] = None) -> dict:
-    state = EquilibratedState(cfg.input)
-    work = reset_work(out_dir, force)
+def build_runs(cfg: ExpansionConfig, state, work: Path, threads1: int, threads: int
+               ) -> tuple[ChainedRun, list[ChainSequence]]:
+    """The chained runs of the stage (nothing is run): the reference run at T0, and per target
+    temperature a sequence (ramp from the reference state, then hold)."""
     ff = state.force_field
-    dt_fs = cfg.timestep_s / FS
-    p_atm = cfg.pressure_Pa / ATM
-    t0w = time.perf_counter()
-    ref_dir = work / "reference"
-    batch = is_batch(cfg.run)
     rs = task_settings(cfg.run).model_dump()
-    common = dict(timestep_fs=dt_fs, p_atm=p_atm, tdamp_fs=cfg.tdamp_s / FS, pdamp_fs=cfg.pdamp_s / FS,
-                  couple=cfg.couple, thermo_every=cfg.thermo_every,
+    ref_dir = work / "reference"
+    common = dict(timestep_fs=cfg.timestep_s / FS, p_atm=cfg.pressure_Pa / ATM, tdamp_fs=cfg.tdamp_s / FS,
+                  pdamp_fs=cfg.pdamp_s / FS, couple=cfg.couple, thermo_every=cfg.thermo_every,
                   restart_every=checkpoint_interval(cfg.run.restart_every, cfg.thermo_every))
-    threads1 = 1 if batch else choose_threads(cfg.run, 1)
+
+    def every(steps: int) -> int:
+        return interval(cfg.trajectory_every, cfg.thermo_every, steps)
+
     fresh, resume = scripts.chained_npt_scripts(
-        ff, start_data=str(state.data.resolve()), t0=cfg.reference_temperature_K, t1=cfg.reference_temperature_K,
-        fix_id="hold", begin=0, steps=cfg.reference_steps, seed=cfg.seed,
-        final=["write_data reference.data nocoeff"], **common)
+        ff, start_data=str(Path(state.data).resolve()), t0=cfg.reference_temperature_K,
+        t1=cfg.reference_temperature_K, fix_id="hold", begin=0, steps=cfg.reference_steps, seed=cfg.seed,
+        final=["write_data reference.data nocoeff"], dump_every=every(cfg.reference_steps), **common)
     ref = ChainedRun(str(ref_dir), "run", state.header() + fresh, state.header() + resume, 0, cfg.reference_steps,
                      cfg.thermo_every, rs, threads1, {"reference": cfg.reference_temperature_K})
-    map_tasks(_run, [ChainSequence([ref])], cfg.run, label=f"expansion {cfg.name}: T0 run", quiet=quiet,
-              work=(state.n_atoms, cfg.reference_steps))
-    workers = choose_workers(cfg.run, len(cfg.temperatures_K))
-    threads = 1 if batch else choose_threads(cfg.run, workers)
     ref_data = str((ref_dir / "reference.data").resolve())
+    t_every = every(cfg.ramp_steps + cfg.hold_steps)     # one trajectory per temperature: ramp, then hold
     tasks = []
     for T in cfg.temperatures_K:
         wd = work / f"T_{T:g}"
@@ -86,20 +83,43 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
         if cfg.ramp_steps > 0:
             fr, rr = scripts.chained_npt_scripts(
                 ff, start_data=ref_data, t0=cfg.reference_temperature_K, t1=float(T), fix_id="ramp", begin=0,
-                steps=cfg.ramp_steps, final=["write_restart final.restart"], **common)
+                steps=cfg.ramp_steps, final=["write_restart final.restart"], dump_every=t_every, **common)
             runs.append(ChainedRun(str(wd / "ramp"), "run", state.header() + fr, state.header() + rr, 0,
                                    cfg.ramp_steps, cfg.thermo_every, rs, threads, {"T": T, "phase": "ramp"}))
         start = dict(start_restart=str((wd / "ramp" / "final.restart").resolve())) if cfg.ramp_steps > 0 \
             else dict(start_data=ref_data)
         fh, rh = scripts.chained_npt_scripts(
             ff, **start, t0=float(T), t1=float(T), fix_id="hold", begin=cfg.ramp_steps, steps=cfg.hold_steps,
-            **common)
+            dump_every=t_every, **common)
         runs.append(ChainedRun(str(wd / "hold"), "run", state.header() + fh, state.header() + rh, cfg.ramp_steps,
                                cfg.ramp_steps + cfg.hold_steps, cfg.thermo_every, rs, threads, {"T": T, "phase": "hold"}))
         tasks.append(ChainSequence(runs))
+    return ref, tasks
+
+
+def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, force: bool = False,
+                  config_path: Optional[str] = None) -> dict:
+    state = EquilibratedState(cfg.input)
+    work = reset_work(out_dir, force)
+    ff = state.force_field
+    t0w = time.perf_counter()
+    ref_dir = work / "reference"
+    batch = is_batch(cfg.run)
+    threads1 = 1 if batch else choose_threads(cfg.run, 1)
+    workers = choose_workers(cfg.run, len(cfg.temperatures_K))
+    threads = 1 if batch else choose_threads(cfg.run, workers)
+    ref, tasks = build_runs(cfg, state, work, threads1, threads)
+    map_tasks(_run, [ChainSequence([ref])], cfg.run, label=f"expansion {cfg.name}: T0 run", quiet=quiet,
+              work=(state.n_atoms, cfg.reference_steps))
     map_tasks(_run, tasks, cfg.run, label=f"expansion {cfg.name}", quiet=quiet,
               work=(state.n_atoms, cfg.ramp_steps + cfg.hold_steps))
     wall = time.perf_counter() - t0w
+    dt = cfg.timestep_s
+    traj, traj_files = write_trajectories(out_dir, state.data, {
+        "reference": (chain_pieces(ref_dir, dt), interval(cfg.trajectory_every, cfg.thermo_every, cfg.reference_steps)),
+        **{f"T_{T:g}": ([p for r in seq.runs for p in chain_pieces(Path(r.workdir), dt)],
+                        interval(cfg.trajectory_every, cfg.thermo_every, cfg.ramp_steps + cfg.hold_steps))
+           for T, seq in zip(cfg.temperatures_K, tasks)}})
     rows = [(cfg.reference_temperature_K, _tail(chained_thermo(ref_dir), cfg.average_fraction))]
     for T in cfg.temperatures_K:
         rows.append((float(T), _tail(chained_thermo(work / f"T_{T:g}" / "hold"), cfg.average_fraction)))
@@ -129,6 +149,6 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
     results = {"n_atoms": n, "timestep_s": cfg.timestep_s, "smoke": cfg.smoke or state.smoke,
                "force_field": ff.describe(), "reference_temperature": cfg.reference_temperature_K,
                "n_points": len(rows), "pressure": cfg.pressure_Pa,
-               "alpha_linear_per_K": alpha_lin, "threads": threads, "workers": workers,
+               "alpha_linear_per_K": alpha_lin, "threads": threads, "workers": workers, "trajectories": traj,
                "katom_steps_per_s": n * steps / wall / 1e3 if wall > 1e-3 else None}
-    return {"results": results, "files": [Path(out_dir) / "data.h5", plot], "inputs": state.inputs()}
+    return {"results": results, "files": [Path(out_dir) / "data.h5", plot, *traj_files], "inputs": state.inputs()}
