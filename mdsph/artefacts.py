@@ -36,12 +36,13 @@ os.umask(_UMASK)
 #: current layout version of every artefact kind this code writes (bump on a breaking change)
 SCHEMA_VERSIONS: dict[str, int] = {
     "mdsph.simulate": 2,     # 2: particles.h5 step = integration step, units, static fields as datasets
-    "mdsph.equilibrate": 1,
+    "mdsph.equilibrate": 2,   # 2: results keys with unit suffixes (RESULT_RENAMES)
     "mdsph.tensile": 2,      # 2: results.mode (uniaxial_strain | uniaxial_stress), lateral strains/stresses
     "mdsph.bulk": 1,
-    "mdsph.conductivity": 2,  # 2: NPT segment (results.npt), kappa_sem of the blocks, fit_region, /blocks
-    "mdsph.expansion": 1,
-    "mdsph.fit": 1,
+    "mdsph.conductivity": 3,  # 2: NPT segment (results.npt), kappa_sem of the blocks, fit_region, /blocks;
+                              # 3: results keys with unit suffixes
+    "mdsph.expansion": 2,     # 2: results keys with unit suffixes
+    "mdsph.fit": 2,           # 2: results keys with unit suffixes
     "mdsph.material_card": 1,
     "mdsph.fdm": 1,
     "mdsph.checkpoint": 3,   # 2: separate heat neighbour list (nbr_h, cnt_h); 3: particles.h5 layout 2
@@ -205,6 +206,54 @@ def write_summary(out_dir: Path | str, *, schema: str, config: dict, config_path
     return atomic_write_json(out_dir / SUMMARY_NAME, doc)
 
 
+#: The unit-suffix rule of summary ``results`` (docs/artefacts.md): a key holding a dimensional
+#: number (or a list of them) ends in its SI unit (``_Pa``, ``_K``, ``_kg_m3``, ``_W_mK``,
+#: ``_per_K``, ``_m``, ``_s``, ...); dimensionless numbers, counts, flags, strings and nested
+#: records carry none. Keys renamed to follow it, per schema: (the version that introduced the
+#: new names, {old name: new name}). :func:`read_artefact` maps the old names of an older
+#: artefact to the new ones, so every reader uses the new names only.
+RESULT_RENAMES: dict[str, tuple[int, dict[str, str]]] = {
+    "mdsph.equilibrate": (2, {
+        "density_mean": "density_mean_kg_m3", "density_std": "density_std_kg_m3",
+        "temperature_mean": "temperature_mean_K", "pressure_mean": "pressure_mean_Pa",
+        "pressure_std": "pressure_std_Pa"}),
+    "mdsph.conductivity": (3, {
+        "kappa": "kappa_W_mK", "kappa_std": "kappa_std_W_mK", "kappa_sem": "kappa_sem_W_mK",
+        "kappa_blocks": "kappa_blocks_W_mK", "kappa_mean_profile": "kappa_mean_profile_W_mK",
+        "kappa_slab_formula": "kappa_slab_formula_W_mK", "heat_flux": "heat_flux_W_m2",
+        "temperature_gradient": "temperature_gradient_K_per_m",
+        "slab_temperature_difference": "slab_temperature_difference_K",
+        "slab_temperature_difference_sem": "slab_temperature_difference_sem_K",
+        "slab_temperature_difference_std": "slab_temperature_difference_std_K",
+        "hot_slab_temperature": "hot_slab_temperature_K", "cold_slab_temperature": "cold_slab_temperature_K"}),
+    "mdsph.expansion": (2, {"reference_temperature": "reference_temperature_K", "pressure": "pressure_Pa"}),
+    "mdsph.fit": (2, {
+        "density": "density_kg_m3", "specific_heat": "specific_heat_J_kgK", "conductivity": "conductivity_W_mK",
+        "youngs_modulus": "youngs_modulus_Pa", "bulk_modulus": "bulk_modulus_Pa",
+        "thermal_expansion": "thermal_expansion_per_K", "yield_stress": "yield_stress_Pa",
+        "density_uncertainty": "density_uncertainty_kg_m3", "specific_heat_uncertainty": "specific_heat_uncertainty_J_kgK",
+        "conductivity_uncertainty": "conductivity_uncertainty_W_mK",
+        "youngs_modulus_uncertainty": "youngs_modulus_uncertainty_Pa",
+        "bulk_modulus_uncertainty": "bulk_modulus_uncertainty_Pa",
+        "thermal_expansion_uncertainty": "thermal_expansion_uncertainty_per_K",
+        "yield_stress_uncertainty": "yield_stress_uncertainty_Pa", "stress_strain": "stress_strain_Pa",
+        "alpha_temperature": "alpha_temperature_K"}),
+}
+
+
+def upgrade_results(schema: str, version, results):
+    """``results`` of a ``schema`` artefact of schema ``version`` with the current key names
+    (:data:`RESULT_RENAMES`); a current artefact's results are returned unchanged."""
+    spec = RESULT_RENAMES.get(schema)
+    if spec is None or not isinstance(results, dict) or not isinstance(version, int) or version >= spec[0]:
+        return results
+    out = {}
+    for k, v in results.items():
+        new = spec[1].get(k)
+        out[new if new is not None and new not in results else k] = v
+    return out
+
+
 def read_artefact(path: Path | str, expected_schema: str | tuple[str, ...],
                   *, require_complete: bool = True) -> dict:
     """Read a JSON artefact (a summary, or a directory holding one) and check its kind.
@@ -246,4 +295,6 @@ def read_artefact(path: Path | str, expected_schema: str | tuple[str, ...],
                             f"code (supports {oldest}..{known}); upgrade mdsph or re-run that stage")
     if require_complete and doc.get("status", "complete") != "complete":
         raise ArtefactError(f"{path}: artefact is from an unfinished run (status {doc.get('status')!r})")
+    if "results" in doc:
+        doc["results"] = upgrade_results(schema, version, doc["results"])
     return doc

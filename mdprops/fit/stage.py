@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from mdsph import code_version
-from mdsph.artefacts import (SCHEMA_VERSIONS, atomic_path, atomic_write_json, input_record,
+from mdsph.artefacts import (RESULT_RENAMES, SCHEMA_VERSIONS, atomic_path, atomic_write_json, input_record,
                              read_artefact, sha256_file)
 from mdsph.cards import check_card
 from mdsph.errors import ArtefactError, MdsphError
@@ -152,9 +152,9 @@ def read_inputs(cfg: FitConfig, config_path: str | None) -> dict[str, StageInput
     e = cfg.expansion
     _read_h5(ins["expansion"], {f"series/{e.temperature}": "K", f"series/{e.length}": "m"})
     res = ins["conductivity"].summary.get("results") or {}
-    if "kappa" not in res:
-        raise ArtefactError(f"{ins['conductivity'].summary_path}: results lack 'kappa' (conductivity layout "
-                            f"of docs/artefacts.md)")
+    if "kappa_W_mK" not in res:
+        raise ArtefactError(f"{ins['conductivity'].summary_path}: results lack 'kappa_W_mK' (or 'kappa' before "
+                            f"schema version 3; conductivity layout of docs/artefacts.md)")
     for s in ("tensile", "bulk"):
         if not any(k.startswith("seeds/") for k in ins[s].data):
             raise ArtefactError(f"{ins[s].data_path}: no /seeds/seed_<k> datasets")
@@ -344,19 +344,20 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
     co = ins["conductivity"]
     res = co.summary["results"]
     # schema version >= 2: the standard error of the per-block kappa (kappa_sem) is the
-    # uncertainty of the mean; version 1 had only the block spread kappa_std
-    unc_key = "kappa_sem" if res.get("kappa_sem") is not None else "kappa_std"
+    # uncertainty of the mean; version 1 had only the block spread kappa_std (read_artefact
+    # maps the names of versions < 3 to the unit-suffixed ones)
+    unc_key = "kappa_sem_W_mK" if res.get("kappa_sem_W_mK") is not None else "kappa_std_W_mK"
     try:
-        kappa = float(res["kappa"])
+        kappa = float(res["kappa_W_mK"])
         kappa_std = float(res.get(unc_key)) if res.get(unc_key) is not None else None
     except (TypeError, ValueError):
-        raise ArtefactError(f"{co.summary_path}: results.kappa {res.get('kappa')!r} or {unc_key} "
+        raise ArtefactError(f"{co.summary_path}: results.kappa_W_mK {res.get('kappa_W_mK')!r} or {unc_key} "
                             f"{res.get(unc_key)!r} is not a number") from None
     if not np.isfinite(kappa) or kappa <= 0:
         raise FitError(f"{co.summary_path}: conductivity kappa = {kappa!r} W/(m K) is not positive")
     out["conductivity"] = {"value": kappa, "std": kappa_std, "uncertainty_key": unc_key,
                            "blocks_used": res.get("kappa_blocks_used"),
-                           "slab_temperature_difference": res.get("slab_temperature_difference"),
+                           "slab_temperature_difference": res.get("slab_temperature_difference_K"),
                            "npt": (res.get("npt") or {}).get("enabled")}
     # expansion -------------------------------------------------------------
     ex = ins["expansion"]
@@ -367,10 +368,10 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
     if T0 is None:
         T0 = ex.attrs.get("series", {}).get("reference_temperature")
         if T0 is None:
-            T0 = (ex.summary.get("results") or {}).get("reference_temperature")
+            T0 = (ex.summary.get("results") or {}).get("reference_temperature_K")
         if T0 is None:
             raise ArtefactError(f"{ex.data_path}: no reference_temperature (attribute of /series or "
-                                f"results); set expansion.reference_temperature")
+                                f"results.reference_temperature_K); set expansion.reference_temperature")
         T0 = float(np.asarray(T0).ravel()[0])
     lq, lmask = _fit(T, L, 2, e.window, e.min_points, f"{ex.data_path}: L(T) quadratic fit", "expansion")
     ll, _ = _fit(T, L, 1, e.window, e.min_points, f"{ex.data_path}: L(T) linear fit", "expansion")
@@ -424,10 +425,10 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
                          f"of the trace ({r['density']['n_tail']} samples)", standard_error=r["density"]["sem"]),
         "specific_heat": _prop("specific_heat", sh.value, sh.uncertainty, f"input: {sh.source}"),
         "conductivity": _prop("conductivity", r["conductivity"]["value"], r["conductivity"]["std"],
-                              f"conductivity artefact results.kappa +- {r['conductivity']['uncertainty_key']} "
+                              f"conductivity artefact results.kappa_W_mK +- {r['conductivity']['uncertainty_key']} "
                               f"(Mueller-Plathe rNEMD, paper Eq. with 2A; "
                               + ("standard error of the per-block kappa" if r["conductivity"]["uncertainty_key"]
-                                 == "kappa_sem" else "spread of the per-block kappa")
+                                 == "kappa_sem_W_mK" else "spread of the per-block kappa")
                               + f"; NPT before the exchange: {r['conductivity']['npt']})",
                               blocks_used=r["conductivity"]["blocks_used"],
                               slab_temperature_difference=r["conductivity"]["slab_temperature_difference"]),
@@ -578,11 +579,15 @@ def write_data(path: Path, r: dict, ins: dict[str, StageInput]) -> None:
 
 
 def results_summary(r: dict, card: dict) -> dict:
+    """The fit summary's results: each card property's value and uncertainty under a
+    unit-suffixed key (``density_kg_m3``, ``density_uncertainty_kg_m3``, ...; the names of
+    :data:`mdsph.artefacts.RESULT_RENAMES`)."""
+    name = RESULT_RENAMES["mdsph.fit"][1]
     p = card["properties"]
-    out = {k: p[k]["value"] for k in p}
-    out.update({f"{k}_uncertainty": p[k]["uncertainty"] for k in p})
-    out["stress_strain"] = {k: card["stress_strain"][k] for k in "abc"}
-    out["alpha_temperature"] = r["expansion"]["T_alpha"]
+    out = {name.get(k, k): p[k]["value"] for k in p}
+    out.update({name.get(f"{k}_uncertainty", f"{k}_uncertainty"): p[k]["uncertainty"] for k in p})
+    out[name["stress_strain"]] = {k: card["stress_strain"][k] for k in "abc"}
+    out[name["alpha_temperature"]] = r["expansion"]["T_alpha"]
     out["tensile_mode"] = r["tensile"]["mode"]
     out["provenance_consistent"] = (r.get("provenance_check") or {}).get("consistent")
     out["elastic_consistency"] = card.get("elastic_consistency")

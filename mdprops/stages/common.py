@@ -106,7 +106,8 @@ class EquilibratedState:
         return f"# mdsph: from {Path(os.path.normpath(self.data))} sha256 {self.sha256}\n"
 
     def inputs(self) -> list[dict]:
-        recs = [input_record(self.dir / "summary.json", "mdsph.equilibrate", SCHEMA_VERSIONS["mdsph.equilibrate"]),
+        recs = [input_record(self.dir / "summary.json", "mdsph.equilibrate",
+                             self.summary.get("schema_version", SCHEMA_VERSIONS["mdsph.equilibrate"])),
                 input_record(self.data)]
         if isinstance(self.force_field, ReaxFF):
             recs.append(dict(input_record(self.force_field.path()), schema="reaxff.parameter_file"))

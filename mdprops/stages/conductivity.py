@@ -232,16 +232,16 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
     n = state.n_atoms
     results = {"n_atoms": n, "timestep_s": cfg.timestep_s, "smoke": cfg.smoke or state.smoke,
                "force_field": state.force_field.describe(),
-               "kappa": k_mean, "kappa_std": k_std, "kappa_sem": k_sem, "kappa_blocks_used": k_n,
+               "kappa_W_mK": k_mean, "kappa_std_W_mK": k_std, "kappa_sem_W_mK": k_sem, "kappa_blocks_used": k_n,
                "kappa_blocks_discarded": first, "kappa_block_time_s": cfg.block_steps * cfg.timestep_s,
                "kappa_uncertainty_method": "standard error of the per-block kappa (std/sqrt(n) over the blocks "
-                                           "after discard_fraction); kappa_std is their spread",
-               "kappa_blocks": kap.tolist(), "kappa_mean_profile": kappa_profile,
-               "heat_flux": flux, "temperature_gradient": g_mean,
-               "slab_temperature_difference": dt_mean, "slab_temperature_difference_sem": dt_sem,
-               "slab_temperature_difference_std": dt_std,
-               "hot_slab_temperature": float(np.mean(t_hot)), "cold_slab_temperature": float(np.mean(t_cold)),
-               "kappa_slab_formula": kappa_slab, "fit_region": fit_region, "npt": npt,
+                                           "after discard_fraction); kappa_std_W_mK is their spread",
+               "kappa_blocks_W_mK": kap.tolist(), "kappa_mean_profile_W_mK": kappa_profile,
+               "heat_flux_W_m2": flux, "temperature_gradient_K_per_m": g_mean,
+               "slab_temperature_difference_K": dt_mean, "slab_temperature_difference_sem_K": dt_sem,
+               "slab_temperature_difference_std_K": dt_std,
+               "hot_slab_temperature_K": float(np.mean(t_hot)), "cold_slab_temperature_K": float(np.mean(t_cold)),
+               "kappa_slab_formula_W_mK": kappa_slab, "fit_region": fit_region, "npt": npt,
                "n_slabs": nbins, "area_m2": area, "lz_m": lz * ANGSTROM, "threads": threads, "trajectories": traj,
                "katom_steps_per_s": n * total / wall / 1e3 if wall > 1e-3 and total else None}
     return {"results": results, "files": [Path(out_dir) / "data.h5", plot, *traj_files], "inputs": state.inputs()}

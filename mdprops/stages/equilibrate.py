@@ -330,8 +330,8 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
     results = {
         "n_atoms": n_atoms, "mass_kg": mass_kg,
         "timestep_s": cfg.segments[-1].timestep_s, "smoke": cfg.smoke, "force_field": ff.describe(),
-        "density_mean": d_mean, "density_std": d_std, "density_tail_samples": n_tail,
-        "temperature_mean": t_mean, "pressure_mean": p_mean, "pressure_std": p_std,
+        "density_mean_kg_m3": d_mean, "density_std_kg_m3": d_std, "density_tail_samples": n_tail,
+        "temperature_mean_K": t_mean, "pressure_mean_Pa": p_mean, "pressure_std_Pa": p_std,
         "final_box_m": [float(lx[-1] * ANGSTROM), float(ly[-1] * ANGSTROM), float(lz[-1] * ANGSTROM)],
         "total_steps": int(total), "simulated_time_s": float(t_seg0),
         "structure": sinfo, "threads": threads,

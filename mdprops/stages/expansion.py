@@ -147,8 +147,8 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
     n = state.n_atoms
     steps = cfg.reference_steps + len(cfg.temperatures_K) * (cfg.ramp_steps + cfg.hold_steps)
     results = {"n_atoms": n, "timestep_s": cfg.timestep_s, "smoke": cfg.smoke or state.smoke,
-               "force_field": ff.describe(), "reference_temperature": cfg.reference_temperature_K,
-               "n_points": len(rows), "pressure": cfg.pressure_Pa,
+               "force_field": ff.describe(), "reference_temperature_K": cfg.reference_temperature_K,
+               "n_points": len(rows), "pressure_Pa": cfg.pressure_Pa,
                "alpha_linear_per_K": alpha_lin, "threads": threads, "workers": workers, "trajectories": traj,
                "katom_steps_per_s": n * steps / wall / 1e3 if wall > 1e-3 else None}
     return {"results": results, "files": [Path(out_dir) / "data.h5", plot, *traj_files], "inputs": state.inputs()}

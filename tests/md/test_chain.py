@@ -220,7 +220,7 @@ def test_conductivity_equilibration_and_production_chain(crystal):
         assert np.array_equal(x["/profile/block_temperature"][:], y["/profile/block_temperature"][:])
         e1, e2 = x["/exchange/cumulative_energy"][:], y["/exchange/cumulative_energy"][:]
         assert len(e1) == len(e2) == 51 and np.max(np.abs(e1 - e2)) <= 1e-7 * np.max(np.abs(e1))
-    ka, kb = np.array(a["results"]["kappa_blocks"]), np.array(b["results"]["kappa_blocks"])
+    ka, kb = np.array(a["results"]["kappa_blocks_W_mK"]), np.array(b["results"]["kappa_blocks_W_mK"])
     assert np.max(np.abs(ka - kb)) <= 1e-6 * np.max(np.abs(ka))
 
 

@@ -181,7 +181,7 @@ def test_conductivity_full_scale_commands(mocked):
     r = mocked["conductivity"]["results"]
     assert r["n_slabs"] == 34 and r["area_m2"] == pytest.approx((L_BOX * 1e-10) ** 2)
     assert r["npt"]["enabled"] and r["npt"]["steps"] == 100000 and r["npt"]["pressure_target_Pa"] == 101325.0
-    assert r["kappa_blocks_used"] == 7 and r["kappa_sem"] is not None
+    assert r["kappa_blocks_used"] == 7 and r["kappa_sem_W_mK"] is not None
 
 
 def test_expansion_full_scale_commands(mocked):

@@ -131,11 +131,11 @@ def test_lj_liquid_muller_plathe_conductivity(tmp_path):
     (measured 7% of kappa), which must agree with the ratio-of-means estimate (time-averaged
     profile, whole exchanged energy) within 3 standard errors."""
     eq = run_stage("equilibrate", LJ / "liquid_equilibrate.yaml", tmp_path / "eq")
-    p0 = eq["results"]["pressure_mean"]
+    p0 = eq["results"]["pressure_mean_Pa"]
     s = run_stage("conductivity", LJ / "liquid_conductivity.yaml", tmp_path / "k", f"input={tmp_path / 'eq'}",
                   "npt.enabled=true", f"npt.pressure_Pa={p0:.6g}", "npt.steps=3000", "npt.pdamp_s=2e-12")
     r = s["results"]
-    k = r["kappa"] / KAPPA_UNIT
+    k = r["kappa_W_mK"] / KAPPA_UNIT
     assert k == pytest.approx(3.3, rel=0.25), f"kappa* = {k:.3f}"
     # the NPT segment ran: the box moved and the pressure sits at its target (within 5 standard
     # errors of the 5 block means of its second half, plus 2%)
@@ -149,13 +149,13 @@ def test_lj_liquid_muller_plathe_conductivity(tmp_path):
     assert r["lz_m"] * r["area_m2"] == pytest.approx(npt["volume_final_m3"], rel=1e-6)
     # block uncertainty: reported, the standard error of the blocks, sensible in size
     n = r["kappa_blocks_used"]
-    assert n == 7 and len(r["kappa_blocks"]) == n
-    assert r["kappa_sem"] == pytest.approx(np.std(r["kappa_blocks"], ddof=1) / np.sqrt(n), rel=1e-9)
-    assert 0.01 < r["kappa_sem"] / r["kappa"] < 0.15
-    assert abs(r["kappa_mean_profile"] - r["kappa"]) < 3 * r["kappa_sem"]
+    assert n == 7 and len(r["kappa_blocks_W_mK"]) == n
+    assert r["kappa_sem_W_mK"] == pytest.approx(np.std(r["kappa_blocks_W_mK"], ddof=1) / np.sqrt(n), rel=1e-9)
+    assert 0.01 < r["kappa_sem_W_mK"] / r["kappa_W_mK"] < 0.15
+    assert abs(r["kappa_mean_profile_W_mK"] - r["kappa_W_mK"]) < 3 * r["kappa_sem_W_mK"]
     # slab temperature difference and the fit region (20 slabs, 1 bin excluded beside each slab)
-    assert r["slab_temperature_difference"] > 10.0 and 0 < r["slab_temperature_difference_sem"] < 0.2 * r["slab_temperature_difference"]
-    assert r["hot_slab_temperature"] - r["cold_slab_temperature"] == pytest.approx(r["slab_temperature_difference"], rel=1e-9)
+    assert r["slab_temperature_difference_K"] > 10.0 and 0 < r["slab_temperature_difference_sem_K"] < 0.2 * r["slab_temperature_difference_K"]
+    assert r["hot_slab_temperature_K"] - r["cold_slab_temperature_K"] == pytest.approx(r["slab_temperature_difference_K"], rel=1e-9)
     fr = r["fit_region"]
     assert fr["bins_first_half"] == [2, 8] and fr["bins_second_half"] == [12, 18]
     assert fr["r2_first_half"] > 0.95 and fr["r2_second_half"] > 0.95
@@ -183,7 +183,7 @@ def test_equilibrate_resumes_inside_a_segment(tmp_path):
     with h5py.File(out / "data.h5") as h5:
         step = h5["/trace/step"][:]
     assert step.tolist() == list(range(0, 1001, 100))
-    assert second["results"]["density_mean"] == pytest.approx(first["results"]["density_mean"], rel=1e-3)
+    assert second["results"]["density_mean_kg_m3"] == pytest.approx(first["results"]["density_mean_kg_m3"], rel=1e-3)
 
 
 def test_executors_give_identical_runs(fcc):
@@ -226,7 +226,7 @@ def test_lj_liquid_conductivity_long_run(tmp_path):
     run_stage("equilibrate", LJ / "liquid_equilibrate.yaml", tmp_path / "eq")
     s = run_stage("conductivity", LJ / "liquid_conductivity.yaml", tmp_path / "k", f"input={tmp_path / 'eq'}",
                   "production_steps=120000", "block_steps=6000", "discard_fraction=0.1")
-    k = s["results"]["kappa"] / KAPPA_UNIT
+    k = s["results"]["kappa_W_mK"] / KAPPA_UNIT
     assert k == pytest.approx(3.3, rel=0.12), f"kappa* = {k:.3f}"
 
 

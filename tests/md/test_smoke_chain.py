@@ -66,7 +66,7 @@ def test_equilibrate_artefact(chain):
     assert np.all(np.diff(step) > 0) and sorted(set(seg.tolist())) == [0, 1, 2, 3]
     assert step[-1] == 400
     tail = rho[seg == 3][-5:]
-    assert r["density_mean"] == pytest.approx(tail.mean(), rel=1e-9)
+    assert r["density_mean_kg_m3"] == pytest.approx(tail.mean(), rel=1e-9)
     # final state read back with MDAnalysis: same atoms, same density, no overlapping atoms
     chk = r["final_structure_check"]
     assert chk["n_atoms"] == 396 and chk["density_kg_m3"] == pytest.approx(rho[-1], rel=1e-4)
@@ -131,7 +131,7 @@ def test_conductivity_artefact(chain):
         assert h5["/profile"].attrs["area"] == pytest.approx(box[0] * box[1], rel=1e-6)
         assert h5["/profile"].attrs["lz"] == pytest.approx(box[2], rel=1e-6)
         T = h5["/profile/temperature"][:]
-    assert np.isfinite(r["kappa"]) and r["kappa"] > 0 and r["kappa_std"] >= 0
+    assert np.isfinite(r["kappa_W_mK"]) and r["kappa_W_mK"] > 0 and r["kappa_std_W_mK"] >= 0
     assert r["n_slabs"] % 2 == 0 and len(T) == r["n_slabs"]
     # Muller-Plathe: the middle slab is the hot one
     assert T[len(T) // 2] > T[0]
@@ -149,7 +149,7 @@ def test_expansion_artefact(chain):
     with h5py.File(d / "data.h5") as h5:
         assert h5["/series"].attrs["reference_temperature"] == 300.0
         assert h5["/series/target_temperature"][:].tolist() == [300.0, 330.0, 360.0, 390.0]
-    assert s["results"]["n_points"] == 4 and s["results"]["reference_temperature"] == 300.0
+    assert s["results"]["n_points"] == 4 and s["results"]["reference_temperature_K"] == 300.0
 
 
 def test_wrong_inputs_are_refused_with_one_message(chain, tmp_path):

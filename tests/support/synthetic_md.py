@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mdsph.artefacts import atomic_path, input_record, write_summary
+from mdsph.artefacts import RESULT_RENAMES, atomic_path, atomic_write_json, input_record, write_summary
 
 GPA = 1e9
 ANGSTROM = 1e-10
@@ -54,6 +54,9 @@ class Synthetic:
     kappa: float = 0.32
     kappa_std: float = 0.02
     extra_results: dict = field(default_factory=dict)
+    # False: the summaries of the schema versions before the unit-suffixed results keys
+    # (old names, old version numbers; mdsph.artefacts.RESULT_RENAMES), as committed artefacts have
+    unit_suffixes: bool = True
 
     def stress(self, eps):
         return np.polyval(self.stress_coef, eps)
@@ -76,9 +79,18 @@ def _finish(out: Path, stage: str, syn: Synthetic, results: dict, inputs=(), fil
            "force_field": "synthetic (paper fits + noise)"}
     res.update(results)
     res.update(syn.extra_results.get(stage, {}))
-    write_summary(out, schema=f"mdsph.{stage}", config={"synthetic": True, "seed": syn.seed},
-                  config_path=None, inputs=list(inputs), results=res, wall_time_s=0.0,
-                  files=[out / "data.h5", *files])
+    path = write_summary(out, schema=f"mdsph.{stage}", config={"synthetic": True, "seed": syn.seed},
+                         config_path=None, inputs=list(inputs), results=res, wall_time_s=0.0,
+                         files=[out / "data.h5", *files])
+    spec = RESULT_RENAMES.get(f"mdsph.{stage}")
+    if not syn.unit_suffixes and spec is not None:
+        import json
+
+        doc = json.loads(Path(path).read_text())
+        old = {new: o for o, new in spec[1].items()}
+        doc["results"] = {old.get(k, k): v for k, v in doc["results"].items()}
+        doc["schema_version"] = spec[0] - 1
+        atomic_write_json(path, doc)
     return out
 
 
@@ -115,7 +127,7 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
     final = dirs["equilibrate"] / "final.data"
     final.write_text(f"synthetic equilibrated state, seed {syn.seed}\n")
     _finish(dirs["equilibrate"], "equilibrate", syn,
-            {"density_mean": float(tail.mean()), "density_std": float(tail.std(ddof=1)), "mass_kg": mass},
+            {"density_mean_kg_m3": float(tail.mean()), "density_std_kg_m3": float(tail.std(ddof=1)), "mass_kg": mass},
             files=[final])
     state = [input_record(dirs["equilibrate"] / "summary.json", "mdsph.equilibrate", 1), input_record(final)]
 
@@ -193,7 +205,8 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
         _ds(g, "time", te, "s")
         _ds(g, "cumulative_energy", flux * 2 * area * te, "J")
     _finish(dirs["conductivity"], "conductivity", syn,
-            {"kappa": syn.kappa, "kappa_std": syn.kappa_std, "heat_flux": flux, "temperature_gradient": grad},
+            {"kappa_W_mK": syn.kappa, "kappa_std_W_mK": syn.kappa_std, "heat_flux_W_m2": flux,
+             "temperature_gradient_K_per_m": grad},
             inputs=state)
 
     # expansion -------------------------------------------------------------------------
@@ -208,7 +221,7 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
         for name in ("length", "length_x", "length_y", "length_z"):
             _ds(g, name, L, "m")
     _finish(dirs["expansion"], "expansion", syn,
-            {"reference_temperature": syn.reference_temperature, "n_points": int(tt.size)}, inputs=state)
+            {"reference_temperature_K": syn.reference_temperature, "n_points": int(tt.size)}, inputs=state)
     return dirs
 
 
