@@ -46,6 +46,7 @@ SCHEMA_VERSIONS: dict[str, int] = {
     "mdsph.fdm": 1,
     "mdsph.checkpoint": 3,   # 2: separate heat neighbour list (nbr_h, cnt_h); 3: particles.h5 layout 2
     "mdsph.insulation_report": 1,
+    "mdsph.card_uncertainty": 1,
     "mdsph.study": 1,
 }
 

@@ -78,7 +78,7 @@ def test_missing_path_is_reported_beside_the_config(layout):
 
 
 @pytest.mark.parametrize("stage, key", [("tensile", "input"), ("fit", "inputs.equilibrate"),
-                                         ("insulation-report", "bare"), ("study", "config"),
+                                         ("insulation-report", "bare"), ("card-uncertainty", "fdm"), ("study", "config"),
                                          ("simulate", "materials.x.card"), ("fdm", "layers.0.material.card")])
 def test_every_stage_marks_its_input_paths(stage, key):
     """Each stage's input-path fields carry the rule (documented in the config reference)."""
