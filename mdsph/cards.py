@@ -111,7 +111,7 @@ def check_card(doc: dict, path: Path | str) -> dict:
             _num(ss[k], f"{path}: 'stress_strain.{k}'")
         if ss.get("unit", "Pa") != "Pa":
             raise ArtefactError(f"{path}: 'stress_strain' is in '{ss.get('unit')}', expected SI 'Pa'")
-    for section in ("eos", "thermal_expansion_fit", "fit_residuals", "provenance"):
+    for section in ("eos", "thermal_expansion_fit", "fit_residuals", "provenance", "comparison"):
         if doc.get(section) is not None and not isinstance(doc[section], dict):
             raise ArtefactError(f"{path}: '{section}' must be a mapping")
     flags = doc.get("flags", [])

@@ -23,4 +23,5 @@ expansion:
   alpha_temperature: 389.0
   min_points: 4
 specific_heat: {value: 1090.0, uncertainty: null, source: "paper, Sec. 5 (1090 J/kgK); not computed by MD"}
+reference_card: ../materials/polyimide_paper.json
 plots: true

@@ -81,6 +81,10 @@ class FitConfig(StrictModel):
     expansion: ExpansionFit = Field(default_factory=ExpansionFit)
     specific_heat: SpecificHeat = Field(default_factory=SpecificHeat)
     plots: bool = Field(True, description="write plots/*.png")
+    reference_card: Optional[Path] = InputPathField(
+        None, description="a card to compare with (e.g. ../materials/polyimide_paper.json): the card's "
+                          "'comparison' gives each property's difference from it, relative and in units of "
+                          "the MD uncertainty; none: no comparison")
     allow_mixed_provenance: bool = Field(
         False, description="accept MD inputs that do not all descend from the equilibrate input's final.data "
                            "(sha256 recorded in each stage's summary inputs); the card is then flagged "

@@ -15,7 +15,7 @@ from mdsph import code_version
 from mdsph.artefacts import (SCHEMA_VERSIONS, atomic_path, atomic_write_json, input_record,
                              read_artefact, sha256_file)
 from mdsph.cards import check_card
-from mdsph.errors import ArtefactError, MdsphError
+from mdsph.errors import ArtefactError, ConfigError, MdsphError
 from mdsph.stages import MD_STAGES as STAGES  # the artefacts fit reads, one per MD stage
 from mdsph.stages import stage as stage_spec
 
@@ -577,6 +577,28 @@ def write_data(path: Path, r: dict, ins: dict[str, StageInput]) -> None:
             g.attrs["kappa"] = r["conductivity"]["value"]
 
 
+def compare_with_reference(props: dict, ref_path: Path) -> dict:
+    """Each property of the fitted card against a reference card (the paper's table): the
+    difference, the relative difference and the difference in units of the fitted uncertainty
+    (z; null where the uncertainty is unknown or zero)."""
+    from mdsph.cards import read_card_document
+
+    doc = read_card_document(ref_path)
+    ref = doc.get("properties", {})
+    rows = {}
+    for k, rec in props.items():
+        if k not in ref:
+            continue
+        v, r = rec["value"], ref[k]["value"] if isinstance(ref[k], dict) else ref[k]
+        u = rec.get("uncertainty")
+        d = v - r
+        rows[k] = {"value": v, "uncertainty": u, "reference": r, "difference": d,
+                   "relative_difference": d / r if r else None,
+                   "z": d / u if u else None}
+    return {"reference_card": str(Path(ref_path).resolve()), "reference_name": doc.get("name"), "unit": "SI (as the properties)",
+            "properties": rows}
+
+
 def results_summary(r: dict, card: dict) -> dict:
     p = card["properties"]
     out = {k: p[k]["value"] for k in p}
@@ -588,6 +610,8 @@ def results_summary(r: dict, card: dict) -> dict:
     out["elastic_consistency"] = card.get("elastic_consistency")
     out["flags"] = card["flags"]
     out["smoke"] = "smoke" in card["flags"]
+    if card.get("comparison"):
+        out["comparison"] = card["comparison"]
     return out
 
 
@@ -598,6 +622,11 @@ def run_fit(cfg: FitConfig, resolved: dict, out_dir: Path, config_path: str | No
     r = compute(cfg, ins)                      # all fits, all checks
     r["provenance_check"] = prov
     card = build_card(cfg, ins, r, config_path)
+    if cfg.reference_card is not None:
+        try:
+            card["comparison"] = compare_with_reference(card["properties"], Path(cfg.reference_card))
+        except ArtefactError as exc:
+            raise ConfigError(f"{config_path}: key 'reference_card': {exc}") from None
     out_dir = Path(out_dir)
     files = []
     write_data(out_dir / "data.h5", r, ins)

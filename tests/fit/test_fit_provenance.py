@@ -78,3 +78,26 @@ def test_inputs_from_two_equilibrate_runs_are_refused(tmp_path):
     text = r.stderr + r.stdout
     assert r.returncode == 2 and "tensile" in text and "equilibrated state" in text, text
     shutil.rmtree(tmp_path / "b")
+
+
+def test_the_card_states_its_distance_from_the_reference_card(tmp_path):
+    """reference_card: every property common to both cards gets value - reference, the relative
+    difference and z = difference / the fitted uncertainty, from the two cards' own numbers."""
+    from fit_helpers import ROOT
+
+    paper = ROOT / "configs" / "materials" / "polyimide_paper.json"
+    _, cfg = make_inputs(tmp_path, Synthetic(seed=23))
+    r = run_mdsph("fit", cfg, "--out", tmp_path / "out", "--quiet", "--set", f"reference_card={paper}")
+    assert r.returncode == 0, r.stderr + r.stdout
+    c = card(tmp_path / "out")
+    ref = json.loads(paper.read_text())["properties"]
+    rows = c["comparison"]["properties"]
+    assert set(rows) == set(c["properties"]) & set(ref)
+    for k, row in rows.items():
+        v, u, rv = c["properties"][k]["value"], c["properties"][k]["uncertainty"], ref[k]["value"]
+        assert row["value"] == v and row["reference"] == rv
+        assert row["difference"] == v - rv and row["relative_difference"] == (v - rv) / rv
+        assert row["z"] == ((v - rv) / u if u else None)
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["results"]["comparison"] == c["comparison"]
+    bad = run_mdsph("fit", cfg, "--out", tmp_path / "bad", "--quiet", "--set", f"reference_card={tmp_path / 'no.json'}")
+    assert bad.returncode != 0 and "reference_card" in bad.stderr, bad.stderr

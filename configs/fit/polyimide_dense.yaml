@@ -1,0 +1,28 @@
+# `mdsph fit` on the reduced production runs at 3,168 atoms (docs/results/md/README.md, "Reduced
+# production protocol"): every stage started from the committed dense state
+# docs/results/md/dense_2x2x2_cycle2 (fit checks that they all descend from it). Writes the card
+# that is committed as configs/materials/polyimide_md.json, compared with the paper's table.
+name: polyimide_md
+description: superelastic polyimide, fitted by mdsph fit from reduced ReaxFF production runs (3,168 atoms, 0.25 fs)
+inputs:
+  equilibrate: ../../docs/results/md/dense_2x2x2_cycle2
+  tensile: ../../runs/tensile/tensile_dense
+  bulk: ../../runs/bulk/bulk_dense
+  conductivity: ../../runs/conductivity/conductivity_dense
+  expansion: ../../runs/expansion/expansion_dense
+density: {tail_fraction: 0.5}          # the last half of cycle 2: the density trend is flat there (README)
+tensile:
+  window: {lower: 0.0, upper: 0.04, trim_start: 0.0, trim_end: 0.0}    # the whole 0-4 % run (paper: 0-5 %)
+  min_points: 6
+bulk:
+  window: {lower: 0.0, upper: 0.025, trim_start: 0.05, trim_end: 0.05}
+  min_points: 6
+expansion:
+  length: length
+  temperature: temperature
+  reference_temperature: 300.0
+  alpha_temperature: 389.0
+  min_points: 4
+specific_heat: {value: 1090.0, uncertainty: null, source: "paper, Sec. 5 (1090 J/kgK); not computed by MD"}
+reference_card: ../materials/polyimide_paper.json
+plots: true
