@@ -310,7 +310,7 @@ def run_implicit_bc(op, bcs: ThermalBoundaryConditions, T: np.ndarray, times: li
             if len(cache) > 8:
                 cache.clear()
             lhs = (I - theta * h * (A - sp.diags(b1 * inv_mc))).tocsc()
-            cache[key] = spla.splu(lhs)
+            cache[key] = spla.splu(lhs, permc_spec="MMD_AT_PLUS_A")
         lu = cache[key]
         rhs = T0 + h * ((1 - theta) * (A @ T0 - b0 * inv_mc * T0) + op.src
                         + inv_mc * (theta * g1 + (1 - theta) * g0))

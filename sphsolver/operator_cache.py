@@ -50,9 +50,15 @@ def operator_key(ps, sources, laplacian: str) -> str:
     return h.hexdigest()
 
 
-def thermal_operator_with_limit(ps, sources, laplacian: str):
+#: the method recorded when the explicit stability limit was not needed (implicit integrators)
+LIMIT_NOT_COMPUTED = "not computed (implicit integrator: no stability limit)"
+
+
+def thermal_operator_with_limit(ps, sources, laplacian: str, *, need_limit: bool = True):
     """(ThermalOperator, stability limit [s], method) from the cache or built (then stored).
-    The method gains ' (cached)' when read back."""
+    The method gains ' (cached)' when read back. ``need_limit=False`` (implicit integration):
+    a fresh build skips the eigenvalue estimate (0.4 s on the paper's plate) and returns
+    (op, None, LIMIT_NOT_COMPUTED); nothing is stored then."""
     from .thermal import ThermalOperator, build_thermal_operator
 
     root = cache_dir()
@@ -75,6 +81,8 @@ def thermal_operator_with_limit(ps, sources, laplacian: str):
         except Exception:  # damaged entry: rebuild
             pass
     op = build_thermal_operator(ps, sources, laplacian)
+    if not need_limit:
+        return op, None, LIMIT_NOT_COMPUTED
     limit, method = op.stability_limit()
     if path is not None:
         try:

@@ -57,13 +57,14 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
     ps = build_particles(scene, scene_path)
     t_build0 = _time.perf_counter()
     from .operator_cache import thermal_operator_with_limit   # built once per particle set, then cached
-    op, limit, limit_method = thermal_operator_with_limit(ps, scene.heat_sources, scene.numerics.laplacian)
+    op, limit, limit_method = thermal_operator_with_limit(ps, scene.heat_sources, scene.numerics.laplacian,
+                                                          need_limit=scene.time.integrator == "explicit")
     bcs = build_boundary_conditions(scene, ps, str(scene_path or "<scene>"))  # None: no surface heat/tables
     t_build = _time.perf_counter() - t_build0
     times = output_schedule(scene.time.end, scene.time.outputs)
 
     # --- time step
-    if bcs is not None and bcs.max_loss_rate(op.heat_capacity) > 0:
+    if limit is not None and bcs is not None and bcs.max_loss_rate(op.heat_capacity) > 0:
         limit, limit_method = bcs.stability_limit(limit, op.heat_capacity), limit_method + "+surface_losses"
     paper_limit = float(np.min(1.5 * ps.rho * ps.c * ps.h ** 2 / ps.k))  # paper Eq. (Thermal_time_integration) as printed
     tc = scene.time

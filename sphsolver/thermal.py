@@ -176,7 +176,7 @@ def run_implicit(op: ThermalOperator, T: np.ndarray, times: list[float], *, sche
         key = (round(h, 15), theta)
         if key not in cache:
             lhs = (I - theta * h * A).tocsc()
-            cache[key] = (spla.splu(lhs), (I + (1 - theta) * h * A).tocsr())
+            cache[key] = (spla.splu(lhs, permc_spec="MMD_AT_PLUS_A"), (I + (1 - theta) * h * A).tocsr())
         return cache[key]
 
     def advance(T, h, theta):
