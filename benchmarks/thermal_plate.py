@@ -9,8 +9,8 @@ Reports wall time, particle-steps/s and the midline max error vs the analytical 
 
 --whole-process: the same plate as whole processes instead, median of --repeats each:
   * ``mdsph simulate configs/sph/plate2d_heat.yaml`` with its default settings (auto dt =
-    half the limit, VTU, plots; the first run of a fresh checkout also builds the operator
-    cache and loads the numba cache: run it once before, as --warm does);
+    half the limit, VTU, plots), and with ``--set time.integrator=implicit`` (Crank-Nicolson,
+    20 steps per output); one warm-up run each first (numba cache, page cache);
   * the LAMMPS executable (``lmp`` of the wheel, 1 rank) on the same plate at its largest
     stable step 1/14 s (stability limit 0.0737 s), writing the temperatures at 10/100/300/500 s
     (``write_dump``), its start-up included.
@@ -126,13 +126,20 @@ thermo 100000000
 
 
 def whole_process(repeats: int, out: Path) -> dict:
-    """Whole-process wall times [s] of mdsph simulate and of the LAMMPS executable."""
+    """Whole-process wall times [s] of mdsph simulate (the scene's defaults, and the implicit
+    Crank-Nicolson integrator at its default 20 steps per output) and of the LAMMPS executable,
+    interleaved; each mdsph row also gives its midline error vs the analytical series."""
     import os
     import subprocess
 
     out.mkdir(parents=True, exist_ok=True)
-    mdsph = [str(ROOT / ".venv" / "bin" / "mdsph"), "simulate", str(SCENE), "-o", str(out / "mdsph"), "-q",
-             "--force"]
+
+    def mdsph_cmd(sub: str, *sets: str) -> list[str]:
+        cmd = [str(ROOT / ".venv" / "bin" / "mdsph"), "simulate", str(SCENE), "-o", str(out / sub), "-q", "--force"]
+        for s_ in sets:
+            cmd += ["--set", s_]
+        return cmd
+
     dt = 1.0 / 14.0
     runs, t_prev = [], 0.0
     for k, t in enumerate(TIMES[1:]):
@@ -147,20 +154,31 @@ def whole_process(repeats: int, out: Path) -> dict:
     lmp = Path(lammps.__file__).parent / "lmp"
     env = dict(os.environ, LD_LIBRARY_PATH=str(ROOT / ".venv" / "lib"), OMP_NUM_THREADS="1")
     lammps_cmd = [str(lmp), "-in", str(deck), "-log", "none", "-screen", "none", "-nocite"]
-    subprocess.run(mdsph, check=True, cwd=ROOT)                 # warm: numba + operator caches
-    subprocess.run(lammps_cmd, check=True, cwd=out, env=env)
-    res = {"mdsph simulate (whole process, default settings)": [], "LAMMPS lmp (whole process, dt 1/14 s)": []}
+    rows = {"mdsph simulate (whole process, default settings: explicit, dt 0.5 x limit)":
+            (mdsph_cmd("mdsph"), {"cwd": ROOT}, "mdsph"),
+            "mdsph simulate (whole process, time.integrator=implicit: Crank-Nicolson, 20 steps per output)":
+            (mdsph_cmd("mdsph_implicit", "time.integrator=implicit"), {"cwd": ROOT}, "mdsph_implicit"),
+            "LAMMPS lmp (whole process, dt 1/14 s)": (lammps_cmd, {"cwd": out, "env": env}, None)}
+    for cmd, kw, _ in rows.values():          # warm: numba cache, page cache
+        subprocess.run(cmd, check=True, **kw)
+    res = {name: [] for name in rows}
     for _ in range(repeats):
-        for name, cmd, kw in (("mdsph simulate (whole process, default settings)", mdsph, {"cwd": ROOT}),
-                              ("LAMMPS lmp (whole process, dt 1/14 s)", lammps_cmd, {"cwd": out, "env": env})):
+        for name, (cmd, kw, _) in rows.items():
             t0 = time.perf_counter()
             subprocess.run(cmd, check=True, **kw)
             res[name].append(time.perf_counter() - t0)
-    summary = json.loads((out / "mdsph" / "summary.json").read_text())["results"]
-    return {name: {"wall_s": statistics.median(v), "wall_s_all": v} for name, v in res.items()} | {
-        "_mdsph": {"process_start_to_first_step_s": summary.get("process_start_to_first_step_s"),
-                   "stability_limit_method": summary.get("stability_limit_method"),
-                   "steps": summary.get("steps"), "integration_s": summary.get("integration_s")}}
+    table = {}
+    for name, v in res.items():
+        table[name] = {"wall_s": statistics.median(v), "wall_s_all": v}
+        sub = rows[name][2]
+        if sub is not None:
+            summary = json.loads((out / sub / "summary.json").read_text())["results"]
+            table[name].update({
+                "process_start_to_first_step_s": summary.get("process_start_to_first_step_s"),
+                "stability_limit_method": summary.get("stability_limit_method"), "steps": summary.get("steps"),
+                "midline_max_error_K": [e["max_abs_temperature_error_K"]
+                                        for e in summary["errors_vs_reference"]["midline"]]})
+    return table
 
 
 def main():
@@ -172,9 +190,8 @@ def main():
     if args.whole_process:
         res = whole_process(args.repeats, ROOT / "runs" / "benchmarks" / "thermal_plate_whole")
         for name, r in res.items():
-            if not name.startswith("_"):
-                print(f"{name:52s} median {r['wall_s']:.3f} s  all " + " ".join(f"{w:.3f}" for w in r["wall_s_all"]))
-        print(json.dumps(res["_mdsph"]))
+            print(f"{name}\n    median {r['wall_s']:.3f} s  all " + " ".join(f"{w:.3f}" for w in r["wall_s_all"])
+                  + (f"  midline error {r['midline_max_error_K']} K" if "midline_max_error_K" in r else ""))
         meta = {"date": time.strftime("%Y-%m-%d %H:%M"), "cpus": __import__("os").cpu_count(),
                 "repeats": args.repeats}
         path = args.json.with_name(args.json.stem + "_whole_process.json")
