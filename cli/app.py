@@ -49,6 +49,12 @@ def _main(version: bool = typer.Option(False, "--version", callback=_version, is
     if threads is not None:
         os.environ["MDSPH_THREADS"] = str(threads)
         os.environ["NUMBA_NUM_THREADS"] = str(threads)   # before numba starts (stages import it lazily)
+    raw = os.environ.get("MDSPH_THREADS", "").strip()
+    if raw and not (raw.isdigit() and int(raw) > 0):
+        from .stage import fail
+
+        fail(f"environment variable MDSPH_THREADS={raw!r}: must be a positive integer (the thread count), "
+             f"or unset", 2)
     if print_config:
         from . import stage as _stage
 

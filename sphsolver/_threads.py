@@ -29,7 +29,10 @@ def _choose_wait_policy() -> str:
     if "OMP_WAIT_POLICY" in os.environ or "GOMP_SPINCOUNT" in os.environ:
         return "user"
     mode = os.environ.get("MDSPH_WAIT_POLICY", "auto").lower()
-    threads = int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1))
+    try:
+        threads = int(os.environ.get("NUMBA_NUM_THREADS", "") or os.cpu_count() or 1)
+    except ValueError:
+        threads = os.cpu_count() or 1       # numba reports a bad NUMBA_NUM_THREADS itself
     if mode not in ("auto", "spin", "passive"):
         mode = "auto"
     if mode == "passive" or threads <= 1 or (mode == "auto" and _others_busy(threads)):
@@ -40,8 +43,23 @@ def _choose_wait_policy() -> str:
     return "spin"
 
 
-if "MDSPH_THREADS" in os.environ and "NUMBA_NUM_THREADS" not in os.environ:
-    os.environ["NUMBA_NUM_THREADS"] = os.environ["MDSPH_THREADS"]
+def env_threads() -> int | None:
+    """The thread count of ``MDSPH_THREADS`` (``mdsph --threads N``); None when unset or empty.
+    Anything else than a positive integer is refused with one message (it used to reach numba
+    as NUMBA_NUM_THREADS and fail there as an internal error)."""
+    raw = os.environ.get("MDSPH_THREADS", "").strip()
+    if not raw:
+        return None
+    if raw.isdigit() and int(raw) > 0:
+        return int(raw)
+    from mdsph.errors import ConfigError
+
+    raise ConfigError(f"environment variable MDSPH_THREADS={raw!r}: must be a positive integer "
+                      f"(the thread count), or unset")
+
+
+if env_threads() is not None and "NUMBA_NUM_THREADS" not in os.environ:
+    os.environ["NUMBA_NUM_THREADS"] = str(env_threads())
 WAIT_POLICY = _choose_wait_policy()
 
 
@@ -49,8 +67,8 @@ def set_threads(n: int | None) -> int:
     """Set the numba thread count (None: all cores numba sees). Returns the count in use."""
     import numba
 
-    if os.environ.get("MDSPH_THREADS", "").isdigit() and int(os.environ["MDSPH_THREADS"]) > 0:
-        n = int(os.environ["MDSPH_THREADS"])            # mdsph --threads N overrides numerics.threads
+    if env_threads() is not None:
+        n = env_threads()                               # mdsph --threads N overrides numerics.threads
     if n is None:
         n = numba.config.NUMBA_NUM_THREADS
     n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))

@@ -54,3 +54,26 @@ def test_help_text_is_printed_as_written():
     r = run_mdsph("--help")
     flat = " ".join(r.stdout.split())
     assert "mdsph [--threads N] [--print-config] STAGE CONFIG.yaml [--out DIR] [--set dotted.key=value ...]" in flat
+
+
+def test_a_bad_threads_environment_variable_is_refused_with_one_message(tmp_path):
+    """MDSPH_THREADS='' is unset; 'abc' or '0' used to reach numba as NUMBA_NUM_THREADS and end
+    in an internal error with a traceback."""
+    import os
+    import subprocess
+
+    from conftest import MDSPH
+
+    def run(value):
+        env = dict(os.environ, MDSPH_THREADS=value)
+        env.pop("NUMBA_NUM_THREADS", None)
+        return subprocess.run([str(MDSPH), "simulate", str(CONFIGS / "sph" / "rod1d_heat.yaml"), "--out",
+                               str(tmp_path / f"o{value!r}"), "--quiet", "--set", "output_vtu=false"],
+                              capture_output=True, text=True, env=env, timeout=300)
+
+    assert run("").returncode == 0
+    for bad in ("abc", "0"):
+        r = run(bad)
+        assert r.returncode == 2, r.stderr
+        assert f"MDSPH_THREADS={bad!r}" in r.stderr and "positive integer" in r.stderr
+        assert "Traceback" not in r.stderr
