@@ -9,6 +9,9 @@ from pathlib import Path
 
 def run_simulate(cfg, resolved, out_dir: Path, config_path: str, quiet: bool, *, force: bool = False,
                  resume: bool = True) -> dict:
+    from sphsolver import plot_worker
+
+    plot_worker.start()   # fork before numba/scipy load: matplotlib's import overlaps the solver's start-up
     from sphsolver.simulate import run_scene
 
     return run_scene(cfg, out_dir, scene_path=config_path, quiet=quiet, resume=resume and not force)

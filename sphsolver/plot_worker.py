@@ -55,6 +55,8 @@ def start() -> bool:
     """Fork the worker (once per run), before the run opens any file (an HDF5 file open across
     the fork would keep its lock in the child). Returns whether one runs."""
     global _worker
+    if _worker is not None and not _worker[2] and _worker[0].is_alive():
+        return True                     # started earlier for this run (pipeline.runners) and still idle
     _stop()                             # a worker left by a run that failed after its integration
     if os.environ.get("MDSPH_PLOT_WORKER", "on").lower() in ("off", "0", "no") or not hasattr(os, "fork"):
         return False
