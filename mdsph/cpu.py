@@ -12,13 +12,21 @@ import os
 SPIN_COUNT = "1000000"   # GOMP_SPINCOUNT for a bounded spin: a few ms, then the threads sleep
 
 
-def others_busy(threads: int) -> bool:
-    """True if other processes use more than half a core of the ones ``threads`` threads need
-    (CPU use sampled for 50 ms)."""
+def others_cores(interval_s: float = 0.05) -> float | None:
+    """Cores' worth of CPU used by other processes, sampled over ``interval_s`` while this one
+    sleeps (so its own use is not counted); None without psutil."""
     try:
         import psutil
     except ImportError:  # pragma: no cover - psutil is a dependency
+        return None
+    return psutil.cpu_percent(interval=interval_s) / 100.0 * (os.cpu_count() or 1)
+
+
+def others_busy(threads: int, used: float | None = None) -> bool:
+    """True if other processes use more than half a core of the ones ``threads`` threads need
+    (CPU use sampled for 50 ms, or ``used`` cores already measured)."""
+    used = others_cores() if used is None else used
+    if used is None:
         return True
     ncpu = os.cpu_count() or 1
-    used = psutil.cpu_percent(interval=0.05) / 100.0 * ncpu
     return used > max(0.5, ncpu - threads + 0.5)

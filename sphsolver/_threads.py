@@ -21,11 +21,18 @@ import os
 
 from mdsph.cpu import SPIN_COUNT
 from mdsph.cpu import others_busy as _others_busy
+from mdsph.cpu import others_cores as _others_cores
 
 WAIT_POLICY = "user"     # what was chosen: spin / passive / user (set by the environment)
+#: other processes' CPU use [cores] sampled at import (None: not sampled); the adaptive thread
+#: count starts from it, so the start-up (operator build, stability estimate) does not run a
+#: thread on a core that a competitor holds before the governor's first decision
+OTHERS_AT_START: float | None = None
 
 
 def _choose_wait_policy() -> str:
+    global OTHERS_AT_START
+    OTHERS_AT_START = _others_cores()
     if "OMP_WAIT_POLICY" in os.environ or "GOMP_SPINCOUNT" in os.environ:
         return "user"
     mode = os.environ.get("MDSPH_WAIT_POLICY", "auto").lower()
@@ -35,7 +42,7 @@ def _choose_wait_policy() -> str:
         threads = os.cpu_count() or 1       # numba reports a bad NUMBA_NUM_THREADS itself
     if mode not in ("auto", "spin", "passive"):
         mode = "auto"
-    if mode == "passive" or threads <= 1 or (mode == "auto" and _others_busy(threads)):
+    if mode == "passive" or threads <= 1 or (mode == "auto" and _others_busy(threads, OTHERS_AT_START)):
         os.environ["OMP_WAIT_POLICY"] = "passive"
         os.environ.setdefault("KMP_BLOCKTIME", "0")
         return "passive"
@@ -63,14 +70,24 @@ if env_threads() is not None and "NUMBA_NUM_THREADS" not in os.environ:
 WAIT_POLICY = _choose_wait_policy()
 
 
+def initial_threads(max_threads: int, others: float | None) -> int:
+    """The adaptive start: all ``max_threads`` unless other processes hold more than half a core
+    of them, then the cores left free (at least 1), as :class:`ThreadGovernor` would decide."""
+    ncpu = os.cpu_count() or 1
+    if others is None or max_threads <= 1 or others <= 0.5 + (ncpu - max_threads):
+        return max_threads
+    return max(1, min(max_threads, int(ncpu - others + 0.5)))
+
+
 def set_threads(n: int | None) -> int:
-    """Set the numba thread count (None: all cores numba sees). Returns the count in use."""
+    """Set the numba thread count (None: adaptive, all cores numba sees unless others are busy
+    at the start: :func:`initial_threads`). Returns the count in use."""
     import numba
 
     if env_threads() is not None:
         n = env_threads()                               # mdsph --threads N overrides numerics.threads
     if n is None:
-        n = numba.config.NUMBA_NUM_THREADS
+        n = initial_threads(numba.config.NUMBA_NUM_THREADS, OTHERS_AT_START)
     n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
     numba.set_num_threads(n)
     return n
@@ -89,14 +106,14 @@ class ThreadGovernor:
     counted and the thread-seconds recorded for the summary (``stats()``)."""
 
     def __init__(self, max_threads: int, interval_s: float = 0.5, drop_at: float = 0.5, rise_at: float = 0.3,
-                 enabled: bool = True):
+                 enabled: bool = True, current: int | None = None):
         import time
 
         self.max = max(1, int(max_threads))
         self.interval = interval_s
         self.drop_at, self.rise_at = drop_at, rise_at
         self.enabled = enabled and self.max > 1
-        self.current = self.max
+        self.current = self.max if current is None else max(1, min(self.max, int(current)))
         self.changes = 0
         self.thread_seconds = {}
         self._clock = time.perf_counter

@@ -96,7 +96,10 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
 
     from .quasi_static import choose_mechanics
     mechanics, criterion = choose_mechanics(scene, ps)
-    governor = _threads.ThreadGovernor(threads, enabled=scene.numerics.threads is None)
+    adaptive = scene.numerics.threads is None and _threads.env_threads() is None
+    import numba
+    governor = _threads.ThreadGovernor(numba.config.NUMBA_NUM_THREADS if adaptive else threads,
+                                       enabled=adaptive, current=threads)
 
     def progress(t):
         bar.update(completed=t, step=st.step)
