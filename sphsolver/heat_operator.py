@@ -21,7 +21,7 @@ import scipy.sparse.linalg as spla
 from .cells import free_surface_moments
 from .kernels.heat import (assemble_conduction_coefficients, conduction_pair_factors,
                            consistent_pair_weights, laplacian_correction, moment_residual, moment_size,
-                           symmetric_base_weights)
+                           multiplier_diagonal_blocks, multiplier_matvec, symmetric_base_weights)
 from .neighbours import build_neighbour_slots
 
 SCHEMES = ("conservative", "corrected", "paper")
@@ -31,6 +31,8 @@ SCHEMES = ("conservative", "corrected", "paper")
 #: (mixed-spacing) neighbourhoods from driving weights negative while the conditions that can be
 #: met converge over the passes
 DAMPING = 1e-2
+#: a weight that would fall below this fraction of its previous value is held there (positivity)
+POSITIVITY_FLOOR = 0.05
 #: passes of the proximal least-change solve
 PROXIMAL_PASSES = 8
 #: a free particle joins the solve when a moment condition misses by more than this (relative)
@@ -39,7 +41,7 @@ ACTIVE_TOL = 1e-6
 CONVERGED_TOL = 1e-13
 #: neighbour rings added around those particles
 ACTIVE_RINGS = 4
-#: largest multiplier matrix (non-zeros) factorised directly, per dimension (else CG)
+#: largest multiplier matrix (non-zeros) factorised directly, per dimension (else matrix-free CG)
 LU_MAX_NNZ = {1: 10**8, 2: 4 * 10**7, 3: 2 * 10**6}
 
 
@@ -132,10 +134,10 @@ def consistent_weights(x, nbr, cnt, vol, ext, h_p, fixed, dim, *, rtol: float = 
                                        iterations=solver.iterations if solver is not None else 0)
         z = solver.solve(np.where(active[:, None], rhs, 0.0))
         w_new = w + (consistent_pair_weights(x, nbr, cnt, base, z, dim) - base)
-        bad = real & (w_new <= 0.05 * w)
+        bad = real & (w_new <= POSITIVITY_FLOOR * w) if POSITIVITY_FLOOR is not None else np.zeros_like(real)
         clipped = int(np.count_nonzero(bad))
         # keep symmetry (both slots of a pair go the same way) and positivity (maximum principle)
-        w = np.where(bad, 0.05 * w, w_new)
+        w = np.where(bad, (POSITIVITY_FLOOR or 0.0) * w, w_new)
     iters = [solver.iterations if solver is not None else 0]
     res = moment_residual(x, nbr, cnt, w, target, free, dim)
     # relative to the size of each particle's target moments (V for the second, A for the first)
@@ -185,42 +187,77 @@ def _moment_matrix(x, nbr, cnt, w0, free, dim, m):
 
 
 class _MultiplierSolver:
-    """Solves (J D0 J^T + DAMPING diag) z = r for the base weights D0 = omega0 (one matrix for
-    every proximal pass): sparse LU where it is small enough, else conjugate gradients; Jacobi
-    scaled (the unknowns mix units, 1/m^2 and 1/m). Equations no pair can change are dropped."""
+    """Solves (J D J^T + DAMPING diag(J D J^T)) z = r for the pair weights D (one operator for
+    every proximal pass) by conjugate gradients, matrix-free (:func:`kernels.heat.multiplier_matvec`:
+    one sweep over the pairs, ~1/5 of the work of the assembled product in 3D and no assembly),
+    preconditioned by the inverse of each particle's damped m x m diagonal block (the unknowns
+    of one particle mix units, 1/m^2 and 1/m, and are strongly coupled: block Jacobi). Equations no
+    pair can change are dropped (their multipliers stay 0). ``iterations`` counts the CG
+    iterations (each one operator application), the build's work measure."""
 
     def __init__(self, x, nbr, cnt, w0, free, dim, m, rtol, maxiter, iterations=0):
-        import scipy.sparse as sp
-        n = x.shape[0]
-        self.n, self.m, self.rtol, self.maxiter = n, m, rtol, maxiter
-        A = _moment_matrix(x, nbr, cnt, w0, free, dim, m)
-        diag = A.diagonal()
-        live = diag > 1e-14 * diag.max() if diag.size and diag.max() > 0 else np.zeros(n * m, bool)
-        self.idx = np.flatnonzero(live)
-        Al = A[self.idx][:, self.idx].tocsr()
-        self.s = 1.0 / np.sqrt(Al.diagonal())
-        S = sp.diags(self.s)
-        self.As = (S @ Al @ S + DAMPING * sp.identity(Al.shape[0])).tocsc()
-        self.lu = None
-        if self.As.nnz <= LU_MAX_NNZ[dim]:
-            self.lu = spla.splu(self.As)
+        self.x, self.nbr, self.cnt, self.w0, self.dim = x, nbr, cnt, w0, dim
+        self.active = np.asarray(free, dtype=bool)
+        self.n, self.m, self.rtol, self.maxiter = x.shape[0], m, rtol, maxiter
+        blocks = multiplier_diagonal_blocks(x, nbr, cnt, w0, self.active, dim, m)
+        diag = np.einsum("naa->na", blocks)
+        dmax = diag.max() if diag.size else 0.0
+        self.live = diag > 1e-14 * dmax if dmax > 0 else np.zeros((self.n, m), bool)
+        self.damp = DAMPING * np.where(self.live, diag, 0.0)
+        # damped blocks on the live unknowns; dead ones decoupled with a unit diagonal
+        lv = self.live.astype(float)
+        Bd = blocks * lv[:, :, None] * lv[:, None, :]
+        Bd[:, np.arange(m), np.arange(m)] += self.damp + (1.0 - lv)
+        # symmetric scaling before the inversion (the units of the components differ by 1/m)
+        sc = 1.0 / np.sqrt(np.einsum("naa->na", Bd))
+        self.pinv = np.linalg.inv(Bd * sc[:, :, None] * sc[:, None, :]) * sc[:, :, None] * sc[:, None, :]
         self.iterations = iterations
+        self._out = np.zeros((self.n, m))
+        self.lu = None
+        real = (np.arange(nbr.shape[1])[None, :] < cnt[:, None]) & (nbr != np.arange(self.n)[:, None])
+        nnz = int(np.sum(self.active) + np.sum(real & self.active[:, None] & self.active[nbr])) * m * m
+        if nnz <= LU_MAX_NNZ[dim]:   # small systems: one sparse LU for every pass
+            import scipy.sparse as sp
+            A = _moment_matrix(x, nbr, cnt, w0, self.active, dim, m)
+            self.idx = np.flatnonzero(self.live.ravel())
+            Al = A[self.idx][:, self.idx].tocsr()
+            self.s = 1.0 / np.sqrt(Al.diagonal())
+            S = sp.diags(self.s)
+            self.lu = spla.splu((S @ Al @ S + DAMPING * sp.identity(Al.shape[0])).tocsc())
+
+    def _apply(self, z):
+        multiplier_matvec(self.x, self.nbr, self.cnt, self.w0, self.active, z, self.dim, self._out)
+        return np.where(self.live, self._out + self.damp * z, 0.0)
 
     def solve(self, rhs):
-        z = np.zeros(self.n * self.m)
-        if self.idx.size == 0:
-            return z.reshape(self.n, self.m)
-        b = rhs.ravel()[self.idx] * self.s
+        z = np.zeros((self.n, self.m))
         if self.lu is not None:
-            y = self.lu.solve(b)
+            zf = z.ravel()
+            if self.idx.size:
+                zf[self.idx] = self.s * self.lu.solve(rhs.ravel()[self.idx] * self.s)
             self.iterations += 1
-        else:
-            count = [0]
-            y, _ = spla.cg(self.As, b, rtol=self.rtol, maxiter=self.maxiter,
-                           callback=lambda _v: count.__setitem__(0, count[0] + 1))
-            self.iterations += count[0]
-        z[self.idx] = self.s * y
-        return z.reshape(self.n, self.m)
+            return z
+        b = np.where(self.live, rhs, 0.0)
+        bnorm = np.sqrt(np.sum(b * b))
+        if bnorm == 0.0:
+            return z
+        r = b.copy()
+        y = np.einsum("nab,nb->na", self.pinv, r)
+        p = y.copy()
+        ry = np.sum(r * y)
+        for _ in range(self.maxiter):
+            Ap = self._apply(p)
+            alpha = ry / np.sum(p * Ap)
+            z += alpha * p
+            r -= alpha * Ap
+            self.iterations += 1
+            if np.sqrt(np.sum(r * r)) <= self.rtol * bnorm:
+                break
+            y = np.einsum("nab,nb->na", self.pinv, r)
+            ry_new = np.sum(r * y)
+            p = y + (ry_new / ry) * p
+            ry = ry_new
+        return z
 
 
 def build_heat_pairs(x, *, dim, h_p, fixed, conductivity, rho, c, scheme: str,

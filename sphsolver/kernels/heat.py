@@ -457,3 +457,58 @@ def explicit_heat_steps_ledger(T, work, nbr, cnt, a, src, dt, nsteps, heat_capac
     if nsteps % 2 == 1:
         T[:] = cur
     return e_in
+
+
+@njit(cache=True, parallel=True)
+def multiplier_matvec(x, nbr, cnt, w, active, z, dim, out):
+    """out_i = sum_j w_ij g_ij(z) q_ij for active i (0 elsewhere): the multiplier system
+    J diag(w) J^T z applied without assembling it (z is read on active particles only)."""
+    n, width = nbr.shape
+    m = z.shape[1]
+    for i in prange(n):
+        for a in range(m):
+            out[i, a] = 0.0
+        if not active[i]:
+            continue
+        q = np.zeros(m)
+        dxv = np.zeros(3)
+        nt = m - dim
+        for k in range(cnt[i]):
+            j = nbr[i, k]
+            if j == i or w[i, k] == 0.0:
+                continue
+            _pair_moments(x, i, j, dim, dxv, q)
+            g = 0.0
+            if active[j]:
+                for a in range(nt):
+                    g += (z[i, a] + z[j, a]) * q[a]
+                for a in range(nt, m):
+                    g += (z[i, a] - z[j, a]) * q[a]
+            else:
+                for a in range(m):
+                    g += z[i, a] * q[a]
+            g *= w[i, k]
+            for a in range(m):
+                out[i, a] += g * q[a]
+    return out
+
+
+@njit(cache=True, parallel=True)
+def multiplier_diagonal_blocks(x, nbr, cnt, w, active, dim, m):
+    """Per-particle diagonal blocks sum_j w_ij q_ij q_ij^T (m x m) of J diag(w) J^T."""
+    n, width = nbr.shape
+    blocks = np.zeros((n, m, m))
+    for i in prange(n):
+        if not active[i]:
+            continue
+        q = np.zeros(m)
+        dxv = np.zeros(3)
+        for k in range(cnt[i]):
+            j = nbr[i, k]
+            if j == i or w[i, k] == 0.0:
+                continue
+            _pair_moments(x, i, j, dim, dxv, q)
+            for a in range(m):
+                for b in range(m):
+                    blocks[i, a, b] += w[i, k] * q[a] * q[b]
+    return blocks
