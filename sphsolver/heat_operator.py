@@ -33,6 +33,21 @@ SCHEMES = ("conservative", "corrected", "paper")
 DAMPING = 1e-2
 #: a weight that would fall below this fraction of its previous value is held there (positivity)
 POSITIVITY_FLOOR = 0.05
+#: entropic (multiplicative, positive by construction) Newton passes, per dimension: used where
+#: the least-change solution needs negative weights, i.e. at the edges and corners of 3D boxes
+#: (measured on benchmarks/scenes/box3d_thin.yaml: the proximal passes clip 192 weights and stop
+#: at 3.6e-2; the conditions are met with positive weights, see docs/thermal-solver.md)
+ENTROPIC_PASSES = {1: 0, 2: 0, 3: 14}
+#: Levenberg damping of the entropic passes: starts at ENTROPIC_DAMPING, x ENTROPIC_DECAY per pass
+ENTROPIC_DAMPING = 1e-2
+ENTROPIC_DECAY = 0.5
+ENTROPIC_DAMPING_MIN = 1e-4
+#: inexact Newton: CG tolerance of each entropic pass
+ENTROPIC_RTOL = 3e-3
+#: largest change of log(weight) in one entropic pass (step length control)
+ENTROPIC_STEP = 1.0
+#: the entropic passes stop when the relative residual (as reported) is below this
+ENTROPIC_TARGET = 2e-3
 #: passes of the proximal least-change solve
 PROXIMAL_PASSES = 8
 #: a free particle joins the solve when a moment condition misses by more than this (relative)
@@ -119,7 +134,13 @@ def consistent_weights(x, nbr, cnt, vol, ext, h_p, fixed, dim, *, rtol: float = 
     active = np.zeros(n, dtype=bool)
     scale = np.maximum(np.abs(target).max(axis=1), 1e-300)
     base = w.copy()
-    for _ in range(PROXIMAL_PASSES):
+    # entropic passes on single-spacing scenes; at a spacing change the conditions cannot be met
+    # (least squares) and the entropic passes overshoot them (3D 2:1 layered bar: flux 1.6 % above
+    # the series value, against < 1 % with the proximal passes), so mixed spacings keep those
+    hp_ = np.asarray(h_p, dtype=float)
+    mixed = bool(np.any(real & ~np.isclose(hp_[nbr], hp_[:, None], rtol=1e-9, atol=0.0)))
+    entropic = ENTROPIC_PASSES[dim] if not mixed else 0
+    for _ in range(0 if entropic else PROXIMAL_PASSES):
         rhs = moment_residual(x, nbr, cnt, w, target, free, dim)
         miss = np.abs(rhs).max(axis=1) / scale
         if not free.any() or miss[free].max() <= CONVERGED_TOL:
@@ -138,15 +159,42 @@ def consistent_weights(x, nbr, cnt, vol, ext, h_p, fixed, dim, *, rtol: float = 
         clipped = int(np.count_nonzero(bad))
         # keep symmetry (both slots of a pair go the same way) and positivity (maximum principle)
         w = np.where(bad, (POSITIVITY_FLOOR or 0.0) * w, w_new)
-    iters = [solver.iterations if solver is not None else 0]
-    res = moment_residual(x, nbr, cnt, w, target, free, dim)
-    # relative to the size of each particle's target moments (V for the second, A for the first)
-    nt = m - dim
+    its = solver.iterations if solver is not None else 0
+    if entropic and free.any():
+        # multiplicative updates w <- w exp(g_ij(z)) (the Newton step of the relative-entropy
+        # projection onto the conditions): symmetric (g_ij = g_ji) and positive by construction
+        ones = np.where(real, 1.0, 0.0)
+        if not active.any():   # the same band as the proximal passes
+            r0 = moment_residual(x, nbr, cnt, w, target, free, dim)
+            grow = free & (np.abs(r0).max(axis=1) / scale > ACTIVE_TOL)
+            for _ring in range(ACTIVE_RINGS):
+                grow = grow | np.any(grow[nbr] & real, axis=1)
+            active = grow & free
+        for k_ in range(entropic):
+            rhs = moment_residual(x, nbr, cnt, w, target, free, dim)
+            if _relative_residual(rhs, vol, free, dim) <= ENTROPIC_TARGET:
+                break
+            sol = _MultiplierSolver(x, nbr, cnt, w, active, dim, m, ENTROPIC_RTOL, maxiter, iterations=its, direct=False,
+                                    damping=max(ENTROPIC_DAMPING * ENTROPIC_DECAY ** k_, ENTROPIC_DAMPING_MIN))
+            z = sol.solve(np.where(active[:, None], rhs, 0.0))
+            its = sol.iterations
+            g = np.where(real, consistent_pair_weights(x, nbr, cnt, ones, z, dim) - 1.0, 0.0)
+            gmax = np.abs(g).max()
+            step = 1.0 if gmax <= ENTROPIC_STEP else ENTROPIC_STEP / gmax
+            w = w * np.exp(step * g)
+    iters = [its]
+    resid = _relative_residual(moment_residual(x, nbr, cnt, w, target, free, dim), vol, free, dim)
+    return w, resid, iters[0], clipped
+
+
+def _relative_residual(res, vol, free, dim) -> float:
+    """Max relative moment residual over the free particles, relative to the size of each
+    particle's target moments (V for the second, V^((dim-1)/dim) for the first)."""
+    nt = res.shape[1] - dim
     sec = np.abs(res[:, :nt]).max(axis=1) / np.maximum(vol, 1e-300)
     first_scale = np.maximum(vol ** ((dim - 1) / dim), 1e-300)
     fst = np.abs(res[:, nt:]).max(axis=1) / first_scale
-    resid = float(max(sec[free].max(initial=0.0), fst[free].max(initial=0.0)))
-    return w, resid, iters[0], clipped
+    return float(max(sec[free].max(initial=0.0), fst[free].max(initial=0.0)))
 
 
 def _moment_matrix(x, nbr, cnt, w0, free, dim, m):
@@ -195,7 +243,7 @@ class _MultiplierSolver:
     pair can change are dropped (their multipliers stay 0). ``iterations`` counts the CG
     iterations (each one operator application), the build's work measure."""
 
-    def __init__(self, x, nbr, cnt, w0, free, dim, m, rtol, maxiter, iterations=0):
+    def __init__(self, x, nbr, cnt, w0, free, dim, m, rtol, maxiter, iterations=0, direct=True, damping=None):
         self.x, self.nbr, self.cnt, self.w0, self.dim = x, nbr, cnt, w0, dim
         self.active = np.asarray(free, dtype=bool)
         self.n, self.m, self.rtol, self.maxiter = x.shape[0], m, rtol, maxiter
@@ -203,7 +251,8 @@ class _MultiplierSolver:
         diag = np.einsum("naa->na", blocks)
         dmax = diag.max() if diag.size else 0.0
         self.live = diag > 1e-14 * dmax if dmax > 0 else np.zeros((self.n, m), bool)
-        self.damp = DAMPING * np.where(self.live, diag, 0.0)
+        damping = DAMPING if damping is None else damping
+        self.damp = damping * np.where(self.live, diag, 0.0)
         # damped blocks on the live unknowns; dead ones decoupled with a unit diagonal
         lv = self.live.astype(float)
         Bd = blocks * lv[:, :, None] * lv[:, None, :]
@@ -216,14 +265,14 @@ class _MultiplierSolver:
         self.lu = None
         real = (np.arange(nbr.shape[1])[None, :] < cnt[:, None]) & (nbr != np.arange(self.n)[:, None])
         nnz = int(np.sum(self.active) + np.sum(real & self.active[:, None] & self.active[nbr])) * m * m
-        if nnz <= LU_MAX_NNZ[dim]:   # small systems: one sparse LU for every pass
+        if direct and nnz <= LU_MAX_NNZ[dim]:   # small systems: one sparse LU for every pass
             import scipy.sparse as sp
             A = _moment_matrix(x, nbr, cnt, w0, self.active, dim, m)
             self.idx = np.flatnonzero(self.live.ravel())
             Al = A[self.idx][:, self.idx].tocsr()
             self.s = 1.0 / np.sqrt(Al.diagonal())
             S = sp.diags(self.s)
-            self.lu = spla.splu((S @ Al @ S + DAMPING * sp.identity(Al.shape[0])).tocsc())
+            self.lu = spla.splu((S @ Al @ S + damping * sp.identity(Al.shape[0])).tocsc())
 
     def _apply(self, z):
         multiplier_matvec(self.x, self.nbr, self.cnt, self.w0, self.active, z, self.dim, self._out)
