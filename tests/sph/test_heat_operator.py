@@ -127,3 +127,40 @@ def test_heat_source_delivers_exactly_its_power():
     _, zeta0 = heat_source_rate(ps.x, ps.vol, ps.rho, ps.c, held, np.array([[0.0731, 0.0457]]),
                                 np.array([1.0]), ps.h_p, 2)
     assert zeta0[0] == 0.0
+
+
+def _thin_box_3d(dx):
+    """benchmarks/scenes/box3d_thin.yaml: aluminium-like box 20 x 20 x 6 mm, held bottom face."""
+    doc = {"name": "box3d", "dimension": 3, "resolution": {"dx": dx, "h_over_dx": 1.8}, "physics": ["thermal"],
+           "materials": {"al": {"density": 2700.0, "specific_heat": 900.0, "conductivity": 237.0}},
+           "bodies": [{"name": "plate", "material": "al", "box": {"lower": [0, 0, 0], "upper": [0.02, 0.02, 0.006]},
+                       "initial_temperature": 293.0}],
+           "temperature_boundaries": [{"name": "hot", "region": {"body": "plate", "side": "zmin"},
+                                       "temperature": 400.0}],
+           "time": {"end": 0.01, "outputs": []}}
+    return build_particles(Scene.model_validate(doc), None)
+
+
+def test_thin_3d_box_meets_the_consistency_tolerance_with_positive_symmetric_weights():
+    """Issue 12: the edges and corners of a thin 3D box need weights the least-change (proximal)
+    solve drove negative (it clipped 24 and stopped at 3.0e-2 at dx 2 mm); the entropic passes
+    meet the conditions with positive weights, within a bounded CG work count."""
+    from sphsolver.heat_operator import consistent_weights
+    from sphsolver.simulate import CONSISTENCY_TOLERANCE
+    ps = _thin_box_3d(0.002)
+    x = np.ascontiguousarray(ps.x)
+    nbr, cnt = build_neighbour_slots(x, ps.h_p)
+    w, resid, iters, clipped = consistent_weights(x, nbr, cnt, ps.cell_vol, ps.cell_ext, ps.h_p, ps.fixed, 3)
+    assert resid < 0.2 * CONSISTENCY_TOLERANCE, resid          # measured 7.4e-4
+    assert clipped == 0
+    real = (np.arange(nbr.shape[1])[None, :] < cnt[:, None]) & (nbr != np.arange(ps.n)[:, None])
+    assert np.all(w[real] > 0.0)
+    # symmetric: omega_ij = omega_ji
+    i, k = np.nonzero(real)
+    j = nbr[i, k]
+    lookup = {(int(a), int(b)): w[a, kk] for a, kk, b in zip(i, k, j)}
+    assert max(abs(lookup[(int(a), int(b))] - lookup[(int(b), int(a))]) for a, b in zip(i, j)) <= 1e-12 * w[real].max()
+    # work bound: CG iterations (each one matrix-free operator application); measured 1870
+    assert iters <= 3000, iters
+    op = build_thermal_operator(ps, [], "conservative")
+    assert op.consistency_residual < CONSISTENCY_TOLERANCE
