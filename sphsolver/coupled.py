@@ -34,7 +34,7 @@ import numpy as np
 from mdsph.errors import InstabilityError, StabilityLimitError
 
 from .heat_operator import build_heat_pairs
-from .kernels.heat import explicit_heat_steps
+from .kernels.heat import explicit_heat_steps_ledger
 from .kernels.lucy import lucy_w
 from .kernels.solid import (adiabatic_sound_speed, cauchy_stress, lattice_gradient_normalisation,
                             scaled_accelerations)
@@ -185,6 +185,11 @@ class CoupledSystem:
         self.last_dt = None
         self.heat_rebuilds = 0
         self.heat_substeps = 0
+        # energy ledger of the heat equation [J; J/m in 2D, J/m^2 in 1D]: what entered through
+        # held particles and what the thermoelastic term converted (exact for the discrete updates)
+        self.ledger = {"boundary_J": 0.0, "thermoelastic_J": 0.0}
+        if self.heat_op is not None:   # capacities of the scene's operator (rebuild_heat may refine them)
+            self.heat_capacity_h, self.held_rows_h = self.heat_op.heat_capacity, self.heat_op.held_rows
 
     # ---------------------------------------------------------------- neighbours
     def rebuild(self, st: CoupledState):
@@ -219,6 +224,7 @@ class CoupledSystem:
         ps = self.ps
         if self.numerics.heat_configuration == "reference" and self.heat_op is not None:
             self.nbr_h, self.cnt_h, self.a_heat = self.heat_op.nbr, self.heat_op.cnt, self.heat_op.a
+            self.heat_capacity_h, self.held_rows_h = self.heat_op.heat_capacity, self.heat_op.held_rows
         else:
             if self.numerics.heat_configuration == "reference":
                 x, rho = self.x0, self.rho0
@@ -229,6 +235,7 @@ class CoupledSystem:
                                   scheme=self.laplacian, lattice_vol=ps.vol * scale,
                                   cell_vol=ps.cell_vol * scale, ext=ps.cell_ext)
             self.nbr_h, self.cnt_h, self.a_heat = hp.nbr, hp.cnt, hp.a
+            self.heat_capacity_h, self.held_rows_h = hp.heat_capacity, hp.held_rows
         self.x_heat = st.x.copy()
         self.heat_rebuilds += 1
 
@@ -283,16 +290,34 @@ class CoupledSystem:
         # state, neighbours and velocity BC are taken afresh: restore() and rebuild() rebind them
         leapfrog_step(st.solid_state(), self.material, (self.nbr, self.cnt), self.scheme,
                       (self.v_fixed_mask, self.v_fixed, self.any_fixed_v), dt, self.scratch)
+        # the fused step added dt te_coef_i te_sum_i to T_i: book that energy
+        self.ledger["thermoelastic_J"] += dt * float(np.dot(self.heat_capacity_h, self.te_coef * self.te_sum))
         st.t += dt
         st.step += 1
         # heat conduction: sub-cycled (heat limit < dt) or multi-rate (heat limit > dt)
         st.heat_clock += dt
         if st.heat_clock >= heat_dt_max * (1 - 1e-9) or force_heat:
             nsub = max(1, int(math.ceil(st.heat_clock / heat_dt_max - 1e-9)))
-            explicit_heat_steps(st.T, self.work, self.nbr_h, self.cnt_h, self.a_heat, self.sources_rate,
-                                st.heat_clock / nsub, nsub)
-            self.heat_substeps += nsub
+            self.heat_steps(st.T, st.heat_clock / nsub, nsub)
             st.heat_clock = 0.0
+
+    def heat_steps(self, T: np.ndarray, dt: float, nsteps: int) -> None:
+        """``nsteps`` forward-Euler conduction steps of ``dt`` in place, their held-boundary
+        energy booked in the ledger."""
+        self.ledger["boundary_J"] += explicit_heat_steps_ledger(
+            T, self.work, self.nbr_h, self.cnt_h, self.a_heat, self.sources_rate, dt, nsteps,
+            self.heat_capacity_h, self.held_rows_h)
+        self.heat_substeps += nsteps
+
+    def thermal_energy(self, T: np.ndarray) -> float:
+        """sum over free particles of m_i c_i T_i [J] (held particles are reservoirs)."""
+        free = ~self.ps.fixed
+        return float(np.sum(self.heat_capacity_h[free] * T[free]))
+
+    def source_power(self) -> float:
+        """Power of the heat sources [W] (their rates times the free particles' capacities)."""
+        free = ~self.ps.fixed
+        return float(np.sum(self.heat_capacity_h[free] * self.sources_rate[free]))
 
     def maybe_rebuild(self, st: CoupledState):
         ps = self.ps
@@ -351,6 +376,7 @@ def restore(system: CoupledSystem, st: CoupledState, meta: dict, arrays: dict) -
     system.last_dt = meta["last_dt"]
     system.rebuilds, system.heat_rebuilds = meta["rebuilds"], meta["heat_rebuilds"]
     system.heat_substeps = meta["heat_substeps"]
+    system.ledger = dict(meta.get("ledger") or {"boundary_J": 0.0, "thermoelastic_J": 0.0})
 
 
 def run_coupled(system: CoupledSystem, st: CoupledState, times: list[float], dt_user: float | None,
@@ -418,4 +444,4 @@ def _meta(system: CoupledSystem, st: CoupledState, interval: int, done: int, pla
     return {"t": st.t, "step": st.step, "heat_clock": st.heat_clock, "interval": interval, "done": done,
             "plan": list(plan) if plan is not None else None, "last_dt": system.last_dt,
             "rebuilds": system.rebuilds, "heat_rebuilds": system.heat_rebuilds,
-            "heat_substeps": system.heat_substeps}
+            "heat_substeps": system.heat_substeps, "ledger": dict(system.ledger)}

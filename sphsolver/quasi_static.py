@@ -25,7 +25,6 @@ import numpy as np
 
 from mdsph.errors import InstabilityError
 
-from .kernels.heat import explicit_heat_steps
 from .kernels.quasi_static import force_residual, relax_kinetic_damping
 from .kernels.solid import cauchy_stress, scaled_accelerations
 from .kernels.solid_args import FusedScratch, SchemeParams, SolidMaterial, SolidState, VelocityBC
@@ -309,6 +308,8 @@ class QuasiStaticSolver:
             recs.append(rec)
         self.T[:] = T_now + booked
         self.scatter(st, T_now, dt_macro, x_before)
+        # the relaxations' thermoelastic change enters st.T: book its energy
+        self.system.ledger["thermoelastic_J"] += float(np.dot(self.system.heat_capacity_h[i], booked))
         return recs
 
 
@@ -342,8 +343,7 @@ def run_quasi_static(system, st, times: list[float], on_output: Callable, on_pro
             t0, done = st.t, 0
             while done < nsteps:
                 m = min(qs.heat_chunk, nsteps - done)
-                explicit_heat_steps(st.T, system.work, system.nbr_h, system.cnt_h, system.a_heat,
-                                    system.sources_rate, dt_h, m)
+                system.heat_steps(st.T, dt_h, m)
                 done += m
                 heat_steps += m
                 st.t = t0 + done * dt_h

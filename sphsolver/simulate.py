@@ -22,7 +22,8 @@ from . import _threads
 from ._threads import set_threads
 from .boundary_conditions import build_boundary_conditions, run_implicit_bc
 from .kernels.heat import explicit_heat_steps_ledger
-from .output import read_probe_history, read_series
+from .energy_ledger import ENERGY_TOLERANCE, balance, balance_summary
+from .output import read_probe_history
 from .particles import ParticleSet, build_particles
 from .run_record import (SceneRun, make_plots, material_inputs, reference_errors,
                          seconds_since_process_start)
@@ -194,7 +195,7 @@ def run_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = None, qui
         "heat_consistency_residual": op.consistency_residual,
         "heat_consistency_ok": (bool(op.consistency_residual <= CONSISTENCY_TOLERANCE)
                                 if scene.numerics.laplacian == "conservative" else None),
-        "energy_balance": _balance_summary(out_dir / "particles.h5", energy_final),
+        "energy_balance": balance_summary(out_dir / "particles.h5", energy_final),
         "output_times_s": times,
         "final_temperature_range_K": [float(np.min(T)), float(np.max(T))],
         "errors_vs_reference": errors,
@@ -231,19 +232,12 @@ def _band(bounds, t: float) -> tuple[float, float]:
 
 
 def energy_balance(op, T: np.ndarray, e0: float, boundary_J: float, t: float) -> dict:
-    """The run's energy ledger at time ``t`` [J; J/m in 2D, J/m^2 in 1D]: thermal energy of the
-    free particles, energy that entered through held particles and from sources since t = 0, and
-    the balance residual E(t) - E(0) - boundary - sources."""
-    e = op.thermal_energy(T)
-    src = op.source_power * t
-    resid = e - e0 - boundary_J - src
-    scale = max(abs(boundary_J) + abs(src), 1e-12 * abs(e0), 1e-300)
-    return {"time_s": t, "thermal_energy_J": e, "boundary_energy_J": boundary_J, "source_energy_J": src,
-            "residual_J": resid, "relative_residual": resid / scale}
+    """The run's energy ledger at time ``t`` (:func:`sphsolver.energy_ledger.balance`): thermal
+    energy of the free particles, energy that entered through held particles and from sources
+    since t = 0, and the balance residual E(t) - E(0) - boundary - sources."""
+    return balance(op.thermal_energy(T), e0, boundary_J, op.source_power * t, t)
 
 
-#: a run whose energy balance misses by more than this (relative) says so
-ENERGY_TOLERANCE = 1e-9
 #: largest relative moment residual of the conservative weights called consistent: the 1D rod reaches
 #: 2e-14, the paper's 2D plate 7.4e-4 (its midline error vs the series stays <= 0.25 K); 3D boxes
 #: stop at 3-4e-2 and the meshed bracket at 0.47 (docs/thermal-solver.md, known limits)
@@ -300,10 +294,3 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
                         "boundary_J": ledger["boundary_J"], "surface_J": ledger["surface_J"]}, {"T": T}, force=True)
     return {"steps": step, "steps_this_process": steps_here, "T": T}
 
-
-def _balance_summary(h5path: Path, final: dict) -> dict:
-    """The ledger's summary from the series in particles.h5 (every output, resumed or not)."""
-    _, series = read_series(h5path, "observables/energy/relative_residual")
-    worst = max(float(np.max(np.abs(series))) if series.size else 0.0, abs(final["relative_residual"]))
-    return {"final": final, "max_relative_residual": worst, "tolerance": ENERGY_TOLERANCE,
-            "ok": bool(worst <= ENERGY_TOLERANCE)}

@@ -14,6 +14,8 @@ from mdsph.safeio import ensure_subdir
 from . import _threads
 from ._threads import set_threads
 from .cost import check_size, check_steps, estimate_particles
+from .energy_ledger import balance, balance_summary
+from .energy_ledger import observables as ledger_observables
 from .coupled import CoupledSystem, energies, initial_state, mechanical_limit, run_coupled
 from .particles import build_particles
 from .scene import Scene
@@ -86,13 +88,20 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
                            "fixed_temperature": ps.fixed.astype(np.int8), "mechanical": ps.mech.astype(np.int8),
                            "thermal_volume": op.volume, "thermal_mass": ps.rho * op.volume})
 
+    e0 = system.thermal_energy(ps.T_init)
+
+    def heat_ledger(state, t):
+        return balance(system.thermal_energy(state.T), e0, system.ledger["boundary_J"], system.source_power() * t,
+                       t, system.ledger["thermoelastic_J"])
+
     def on_output(k, t, state):
         v_sync = system.synchronized_velocity(state)
         system.stresses(state)
         fields = coupled_fields(ps, state, system, v_sync)
         en = energies(ps, state, system.mass, system.p, system.sigma_th, v_sync)
         run.write_output(k, state.step, t, state.x[:, :ps.dim], fields,
-                         {"energy/kinetic": en["kinetic_J"], "energy/strain": en["strain_J"]})
+                         {"energy/kinetic": en["kinetic_J"], "energy/strain": en["strain_J"],
+                          **ledger_observables(heat_ledger(state, t))})
 
     from .quasi_static import choose_mechanics
     mechanics, criterion = choose_mechanics(scene, ps)
@@ -137,6 +146,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
     t_int = _time.perf_counter() - t_int0
     run.verify(times)
     h5path = out_dir / "particles.h5"
+    energy_final = heat_ledger(st, float(times[-1]))
     hist = read_probe_history(h5path)
     errors = reference_errors(scene, ps, hist)
     energy_log = read_energies(h5path)
@@ -168,6 +178,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         "output_times_s": times,
         "energies": energy_log,
         "max_kinetic_to_strain_energy": max(ratios) if ratios else None,
+        "energy_balance": balance_summary(h5path, energy_final),
         "errors_vs_reference": errors,
         "final_temperature_range_K": [float(st.T.min()), float(st.T.max())],
         "max_displacement_m": float(np.max(np.linalg.norm(st.x[:, :ps.dim] - ps.x, axis=1))),

@@ -253,3 +253,52 @@ def test_conductivity_contrast_and_450K_jump_across_an_interface(tmp_path):
     assert 50.0 - 1e-6 <= lo and hi <= 500.0 + 1e-6
     _bounded(res, 0.1)
     assert res["mass_scaling"] == 100.0
+
+
+def test_the_heat_ledger_books_the_thermoelastic_energy_under_compression():
+    """Adiabatic body compressed at v = G x: its thermal energy changes only through the
+    thermoelastic term, and the ledger books exactly that change (round-off), which is also the
+    closed form sum_i m_i c_i (-3 K alpha T0 tr G / (rho c)) t (to the density change, 2e-3)."""
+    d = plate(n=15, alpha=2.3e-5, T=300.0, Tref=300.0)
+    sc, ps, system = system_for(d)
+    G = np.array([[-2.0, 0.3], [0.1, -1.0]]) * 1e-2
+    system.v_fixed_mask[:, :2] = True
+    system.v_fixed[:, :2] = ps.x @ G.T
+    system.any_fixed_v = True
+    st = initial_state(ps)
+    st.v[:] = system.v_fixed
+    system.rebuild(st)
+    e0 = system.thermal_energy(st.T)
+    dt, n = 1e-4, 50
+    for _ in range(n):
+        system.step(st, dt, heat_dt_max=1e-4, force_heat=False)
+    te = system.ledger["thermoelastic_J"]
+    assert system.ledger["boundary_J"] == 0.0                    # nothing held
+    # round-off of E(t) - E(0) for E ~ 1e9 J/m: 1e-14 E(0) (measured 1.7e-8 J against te = 7.2e3 J)
+    assert abs(system.thermal_energy(st.T) - e0 - te) <= 1e-14 * abs(e0), (system.thermal_energy(st.T) - e0, te)
+    K = 70e9 / (3 * (1 - 0.6))
+    rate = -3 * K * 2.3e-5 * 300.0 * np.trace(G) / (2700.0 * 900.0)
+    assert te == pytest.approx(float(np.sum(system.heat_capacity_h)) * rate * dt * n, rel=2e-3)
+
+
+@pytest.mark.parametrize("mechanics", ["dynamic", "quasi_static"])
+def test_coupled_runs_close_their_energy_ledger(mechanics, tmp_path):
+    """A coupled run's ledger E(t) - E(0) = boundary + sources + thermoelastic holds to round-off
+    (<= 1e-9, measured ~1e-14) in both mechanics paths, and the thermoelastic term is needed
+    for it: without it the residual would be far above the tolerance."""
+    from conftest import CONFIGS
+    from mdsph.config import load_config
+
+    path = CONFIGS / "sph" / "aluminium_plate.yaml"
+    end = 0.2 if mechanics == "dynamic" else 2.0
+    sc, _ = load_config(path, Scene, ["resolution.dx=0.01", f"time.end={end}", f"time.outputs=[{end / 2}]",
+                                      f"time.mechanics={mechanics}", "output_vtu=false", "analysis.plot_probes=[]",
+                                      "analysis.plot_fields=[]"])
+    res = run_scene(sc, tmp_path, scene_path=str(path), quiet=True)["results"]
+    eb = res["energy_balance"]
+    assert res["mechanics"] == mechanics
+    assert eb["ok"] and eb["max_relative_residual"] <= 1e-9, eb
+    f = eb["final"]
+    assert f["boundary_energy_J"] < 0                              # the 50 K face cools the plate
+    without = abs(f["residual_J"] + f["thermoelastic_energy_J"]) / abs(f["boundary_energy_J"])
+    assert without > 1e3 * eb["tolerance"], f                      # the term matters at this tolerance
