@@ -17,7 +17,7 @@ test: setup
 	@$(PY) -m pytest -q
 
 bench: setup
-	@bash benchmarks/run_all.sh
+	@bash benchmarks/quiet_window.sh
 
 config-reference: setup
 	@$(MDSPH) config-reference

@@ -41,7 +41,6 @@ class InsulationReportConfig(StrictModel):
     interface_x: PositiveFloat = Field(0.05, description="polyimide/aluminium interface position [m]")
     interface_band: PositiveFloat = Field(0.01, description="aluminium within this distance of the interface [m]")
     right_band: PositiveFloat = Field(0.1, description="the right-end strip compared between the plates [m]")
-    hot_temperature: PositiveFloat = Field(500.0, description="held hot-end temperature [K]")
 
 
 def _frames(run_dir: Path) -> dict:
