@@ -54,6 +54,14 @@ def _has_bool(value, depth: int = 0) -> bool:
     return False
 
 
+def check_unique_names(names: list[str], what: str) -> None:
+    """Raise ValueError naming the repeated ones when ``names`` (of ``what``: "layer names",
+    "body names", ...) are not unique (a validator helper)."""
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ValueError(f"{what} must be unique; repeated: {', '.join(dup)}")
+
+
 class StrictModel(BaseModel):
     """Base of every config model: unknown keys are errors, values validated on assignment,
     every float finite (inf/nan rejected; ``allow_inf_nan=False``) and a YAML boolean never

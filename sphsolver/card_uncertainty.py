@@ -34,7 +34,7 @@ from typing import Literal, Optional
 import numpy as np
 from pydantic import Field, PositiveFloat, field_validator
 
-from mdsph.config import InputPathField, StrictModel
+from mdsph.config import InputPathField, StrictModel, check_unique_names
 
 THERMAL = ("density", "specific_heat", "conductivity")
 ELASTIC = ("bulk_modulus", "thermal_expansion")
@@ -69,10 +69,7 @@ class CardUncertaintyConfig(StrictModel):
     def _labels(cls, v):
         if not v:
             raise ValueError("give at least one card")
-        labels = [c.label for c in v]
-        dup = sorted({x for x in labels if labels.count(x) > 1})
-        if dup:
-            raise ValueError(f"card labels must be unique; repeated: {', '.join(dup)}")
+        check_unique_names([c.label for c in v], "card labels")
         return v
 
 

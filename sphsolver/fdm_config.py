@@ -11,7 +11,7 @@ from typing import Literal, Optional
 
 from pydantic import Field, PositiveFloat, field_validator, model_validator
 
-from mdsph.config import InputPathField, StrictModel, TimeWindow
+from mdsph.config import InputPathField, StrictModel, TimeWindow, check_unique_names
 
 
 class LayerMaterial(StrictModel):
@@ -75,10 +75,7 @@ class FDMConfig(StrictModel):
     def _layers(cls, v):
         if not v:
             raise ValueError("at least one layer is needed")
-        names = [layer.name for layer in v]
-        dup = sorted({n for n in names if names.count(n) > 1})
-        if dup:
-            raise ValueError(f"layer names must be unique; repeated: {', '.join(dup)}")
+        check_unique_names([layer.name for layer in v], "layer names")
         return v
 
     @model_validator(mode="after")

@@ -12,7 +12,7 @@ from typing import Literal, Optional, Union
 
 from pydantic import Field, PositiveFloat, PositiveInt, model_validator
 
-from mdsph.config import InputPathField, SafeName, StrictModel, TimeWindow
+from mdsph.config import InputPathField, SafeName, StrictModel, TimeWindow, check_unique_names
 
 
 class Resolution(StrictModel):
@@ -424,8 +424,7 @@ class Scene(StrictModel):
     def _consistency(self):
         d = self.dimension
         names = [b.name for b in self.bodies]
-        if len(set(names)) != len(names):
-            raise ValueError(f"body names must be unique, got {names}")
+        check_unique_names(names, "body names")
         for b in self.bodies:
             if b.material not in self.materials:
                 raise ValueError(f"body '{b.name}': material '{b.material}' is not in materials "

@@ -61,8 +61,8 @@ def test_state_and_groups_follow_the_kernels_argument_layout():
     assert [id(a) for a in system.scratch] == [id(getattr(system, f)) for f in FusedScratch._fields]
 
 
-def test_thermoelastic_heating_under_uniform_compression():
-    """Prescribed v = G x (tr G < 0): rho c dT/dt = -3 K alpha T0 tr(G) at every particle."""
+def _compressed_plate():
+    """A 15 x 15 plate driven at v = G x (tr G < 0) on every particle, ready to step."""
     d = plate(n=15, alpha=2.3e-5, T=300.0, Tref=300.0)
     sc, ps, system = system_for(d)
     G = np.array([[-2.0, 0.3], [0.1, -1.0]]) * 1e-2      # 1/s
@@ -72,6 +72,12 @@ def test_thermoelastic_heating_under_uniform_compression():
     st = initial_state(ps)
     st.v[:] = system.v_fixed
     system.rebuild(st)
+    return ps, system, st, G
+
+
+def test_thermoelastic_heating_under_uniform_compression():
+    """Prescribed v = G x (tr G < 0): rho c dT/dt = -3 K alpha T0 tr(G) at every particle."""
+    ps, system, st, G = _compressed_plate()
     dt, n = 1e-4, 50
     for _ in range(n):
         system.step(st, dt, heat_dt_max=1e9, force_heat=False)
@@ -259,15 +265,7 @@ def test_the_heat_ledger_books_the_thermoelastic_energy_under_compression():
     """Adiabatic body compressed at v = G x: its thermal energy changes only through the
     thermoelastic term, and the ledger books exactly that change (round-off), which is also the
     closed form sum_i m_i c_i (-3 K alpha T0 tr G / (rho c)) t (to the density change, 2e-3)."""
-    d = plate(n=15, alpha=2.3e-5, T=300.0, Tref=300.0)
-    sc, ps, system = system_for(d)
-    G = np.array([[-2.0, 0.3], [0.1, -1.0]]) * 1e-2
-    system.v_fixed_mask[:, :2] = True
-    system.v_fixed[:, :2] = ps.x @ G.T
-    system.any_fixed_v = True
-    st = initial_state(ps)
-    st.v[:] = system.v_fixed
-    system.rebuild(st)
+    ps, system, st, G = _compressed_plate()
     e0 = system.thermal_energy(st.T)
     dt, n = 1e-4, 50
     for _ in range(n):
