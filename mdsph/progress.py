@@ -103,6 +103,13 @@ class Reporter:
         srate = None
         if len(with_steps) >= 2 and with_steps[-1][0] > with_steps[0][0]:
             srate = (with_steps[-1][1] - with_steps[0][1]) / (with_steps[-1][0] - with_steps[0][0])
+        # no progress inside the window yet (a compiled chunk still running, or the first
+        # samples of a fast run were taken before any step): the average since the start
+        elapsed = (self._samples[-1][0] if self._samples else time.monotonic()) - self.t0
+        if (not rate or rate <= 0) and self.completed > 0 and elapsed > 0:
+            rate = self.completed / elapsed
+        if (not srate or srate <= 0) and self.step and elapsed > 0:
+            srate = self.step / elapsed
         return rate, srate
 
     def eta_s(self) -> float | None:

@@ -59,3 +59,22 @@ def test_coupled_run_without_a_terminal_prints_progress_lines(tmp_path):
     assert lines, r.stderr
     assert all(re.search(r"t = \S+ s of 0.2 s .*steps/s .*ETA \d+:\d\d:\d\d", ln) for ln in lines), lines
     assert "100.0%" in lines[-1]
+
+
+def test_no_progress_inside_the_window_still_gives_a_rate_and_an_eta(monkeypatch):
+    """A fast run's first samples can all carry the same state (the poll ran before any step
+    was reported): the ETA falls back to the average since the start instead of '-:--:--'
+    (found when a quiet machine ran the coupled test plate in 1 s)."""
+    clock = {"t": 100.0}
+    monkeypatch.setattr(progress.time, "monotonic", lambda: clock["t"])
+    r = progress.Reporter("job", total=10.0, unit="s")
+    clock["t"] = 102.0
+    r.update(completed=5.0, step=50)
+    r.update(completed=5.0, step=50)          # the same state again: no change inside the window
+    rate, srate = r.rates()
+    assert rate == pytest.approx(2.5) and srate == pytest.approx(25.0)   # 5 s and 50 steps in 2 s
+    assert r.eta_s() == pytest.approx(2.0)
+    assert "ETA 0:00:02" in r.detail() and "25 steps/s" in r.detail()
+    clock["t"] = 103.0
+    r.update(completed=7.0, step=70)          # real progress in the window wins again
+    assert r.rates()[0] == pytest.approx(2.0)
