@@ -155,10 +155,10 @@ def consistent_weights(x, nbr, cnt, vol, ext, h_p, fixed, dim, *, rtol: float = 
                                        iterations=solver.iterations if solver is not None else 0)
         z = solver.solve(np.where(active[:, None], rhs, 0.0))
         w_new = w + (consistent_pair_weights(x, nbr, cnt, base, z, dim) - base)
-        bad = real & (w_new <= POSITIVITY_FLOOR * w) if POSITIVITY_FLOOR is not None else np.zeros_like(real)
+        bad = real & (w_new <= POSITIVITY_FLOOR * w)
         clipped = int(np.count_nonzero(bad))
         # keep symmetry (both slots of a pair go the same way) and positivity (maximum principle)
-        w = np.where(bad, (POSITIVITY_FLOOR or 0.0) * w, w_new)
+        w = np.where(bad, POSITIVITY_FLOOR * w, w_new)
     its = solver.iterations if solver is not None else 0
     if entropic and free.any():
         # multiplicative updates w <- w exp(g_ij(z)) (the Newton step of the relative-entropy
@@ -182,9 +182,8 @@ def consistent_weights(x, nbr, cnt, vol, ext, h_p, fixed, dim, *, rtol: float = 
             gmax = np.abs(g).max()
             step = 1.0 if gmax <= ENTROPIC_STEP else ENTROPIC_STEP / gmax
             w = w * np.exp(step * g)
-    iters = [its]
     resid = _relative_residual(moment_residual(x, nbr, cnt, w, target, free, dim), vol, free, dim)
-    return w, resid, iters[0], clipped
+    return w, resid, its, clipped
 
 
 def _relative_residual(res, vol, free, dim) -> float:
