@@ -41,17 +41,25 @@ def command_line(infile: Path, log: Path, settings: RunSettings, threads: int) -
     return launcher + cmd
 
 
-def last_step(log: Path) -> Optional[int]:
-    """Last thermo step printed in ``log`` (cheap tail read; for progress)."""
+def _tail_lines(log: Path, nbytes: int) -> Optional[list[str]]:
+    """The complete lines in the last ``nbytes`` of ``log`` (the last line may still be being
+    written: dropped); None when it cannot be read."""
     try:
         with open(log, "rb") as fh:
             fh.seek(0, os.SEEK_END)
-            size = fh.tell()
-            fh.seek(max(0, size - 4096))
-            tail = fh.read().decode(errors="replace").splitlines()
+            fh.seek(max(0, fh.tell() - nbytes))
+            lines = fh.read().decode(errors="replace").splitlines()
     except OSError:
         return None
-    for line in reversed(tail[:-1] if tail else []):
+    return lines[:-1] if lines else []
+
+
+def last_step(log: Path) -> Optional[int]:
+    """Last thermo step printed in ``log`` (cheap tail read; for progress)."""
+    tail = _tail_lines(log, 4096)
+    if tail is None:
+        return None
+    for line in reversed(tail):
         m = _STEP.match(line)
         if m:
             return int(m.group(1))
@@ -61,15 +69,9 @@ def last_step(log: Path) -> Optional[int]:
 def last_thermo(log: Path) -> Optional[dict[str, float]]:
     """The last complete thermo row of ``log`` by column name (``Step``, ``Temp``, ``Press``,
     ``Density``...; LAMMPS units of the input), or None before the first row (for progress)."""
-    try:
-        with open(log, "rb") as fh:
-            fh.seek(0, os.SEEK_END)
-            size = fh.tell()
-            fh.seek(max(0, size - 65536))
-            lines = fh.read().decode(errors="replace").splitlines()
-    except OSError:
+    lines = _tail_lines(log, 65536)
+    if lines is None:
         return None
-    lines = lines[:-1] if lines else []            # the last line may be partial
     heads = [i for i, ln in enumerate(lines) if ln.split()[:1] == ["Step"]]
     if not heads:
         return None

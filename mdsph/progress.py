@@ -156,6 +156,21 @@ class Reporter:
 
 
 @contextlib.contextmanager
+def _ticking(loop: Callable[[], None], stop: threading.Event, rep: Reporter, final: Callable[[], None]):
+    """Run ``loop`` in a daemon thread for the body; then stop it, poll once more and draw the
+    final line with ``final``."""
+    th = threading.Thread(target=loop, name="mdsph-progress", daemon=True)
+    th.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        th.join(timeout=2.0)
+        rep.poll_now()
+        final()
+
+
+@contextlib.contextmanager
 def progress_bar(description: str, total: float, quiet: bool = False, *, unit: str | None = None,
                  poll: Callable[[], dict] | None = None) -> Iterator[Reporter | _Null]:
     """A progress line on stderr (see the module doc); a no-op when ``quiet``.
@@ -182,15 +197,8 @@ def progress_bar(description: str, total: float, quiet: bool = False, *, unit: s
                     last = time.monotonic()
                     _plain(rep.text())
 
-        th = threading.Thread(target=loop, name="mdsph-progress", daemon=True)
-        th.start()
-        try:
+        with _ticking(loop, stop, rep, lambda: _plain(rep.text())):
             yield rep
-        finally:
-            stop.set()
-            th.join(timeout=2.0)
-            rep.poll_now()
-            _plain(rep.text())
         return
 
     columns = [TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.fields[line]}")]
@@ -205,15 +213,8 @@ def progress_bar(description: str, total: float, quiet: bool = False, *, unit: s
                 rep.poll_now()
                 push()
 
-        th = threading.Thread(target=loop, name="mdsph-progress", daemon=True)
-        th.start()
-        try:
+        with _ticking(loop, stop, rep, push):
             yield rep
-        finally:
-            stop.set()
-            th.join(timeout=2.0)
-            rep.poll_now()
-            push()
 
 
 def _plain(line: str) -> None:
