@@ -94,9 +94,17 @@ def headline(x, times, temperature, depths, interface_x, t_hot, T0, layer_props,
         out[f"T_midline_{d * 1e3:g}mm_K"] = np.array([np.interp(d, x, Ti) for Ti in T])
     t_int = np.array([np.interp(interface_x, x, Ti) for Ti in T])
     out["T_interface_K"] = t_int
+    out.update(headline_stresses(t_int, t_hot, T0, layer_props, other_props))
+    return out
+
+
+def headline_stresses(t_int, t_hot: float, T0: float, layer_props: dict, other_props: Optional[dict]) -> dict:
+    """The constrained thermal stresses [Pa] at the hot end and on both sides of the interface,
+    over the report times (``t_int``: the interface temperatures)."""
+    t_int = np.asarray(t_int, dtype=float)
     K, a = layer_props["bulk_modulus"], layer_props["thermal_expansion"]
-    out["stress_hot_end_Pa"] = np.full(len(times), float(constrained_thermal_stress(K, a, t_hot, T0)))
-    out["stress_interface_layer_Pa"] = constrained_thermal_stress(K, a, t_int, T0)
+    out = {"stress_hot_end_Pa": np.full(t_int.shape, float(constrained_thermal_stress(K, a, t_hot, T0))),
+           "stress_interface_layer_Pa": constrained_thermal_stress(K, a, t_int, T0)}
     if other_props is not None:
         out["stress_interface_other_Pa"] = constrained_thermal_stress(other_props["bulk_modulus"],
                                                                       other_props["thermal_expansion"], t_int, T0)
@@ -169,17 +177,26 @@ def propagate_card(bar: _Bar, props: dict, unc: dict, cfg: CardUncertaintyConfig
                    interface_x: float, other: Optional[dict], rng: np.random.Generator, on_solve=None) -> dict:
     """Centre values, linear contributions and Monte Carlo statistics of one card."""
     dt = bar.cfg.time.dt
+    profiles = []          # midline profiles over [0, profile_length] of the centre and the draws
 
-    def evaluate(p: dict, step: float) -> dict:
+    def evaluate(p: dict, step: float, keep_profile: bool = False) -> dict:
         if on_solve:
             on_solve()
         x, T = bar.solve(p, times, step)
+        if keep_profile:
+            sel = x <= cfg.profile_length + 1e-12
+            profiles.append((x[sel], T[:, sel]))
         return headline(x, times, T, cfg.depths, interface_x, bar.cfg.left_temperature, T0, p, other)
+
+    def restress(p: dict, like: dict) -> dict:
+        """Headline values with the temperatures of ``like`` and the stresses of ``p`` (the
+        temperatures do not depend on K or alpha: no solve)."""
+        return dict(like, **headline_stresses(like["T_interface_K"], bar.cfg.left_temperature, T0, p, other))
 
     def needs_solve(keys) -> bool:
         return any(k in THERMAL for k in keys)
 
-    centre = evaluate(props, dt)
+    centre = evaluate(props, dt, keep_profile=True)
     names = list(centre)
     linear = {}
     held = []
@@ -194,9 +211,8 @@ def propagate_card(bar: _Bar, props: dict, unc: dict, cfg: CardUncertaintyConfig
         plus, minus = dict(props, **{k: props[k] + u}), dict(props, **{k: props[k] - u})
         if needs_solve([k]):
             yp, ym = evaluate(plus, dt), evaluate(minus, dt)
-        else:   # the temperatures do not depend on K or alpha: reuse the centre solve
-            yp = _restress(centre, plus, bar, T0)
-            ym = _restress(centre, minus, bar, T0)
+        else:
+            yp, ym = restress(plus, centre), restress(minus, centre)
         linear[k] = {"value": props[k], "uncertainty": u,
                      "contribution": {n: ((yp[n] - ym[n]) / 2.0).tolist() for n in names},
                      "curvature": {n: ((yp[n] + ym[n] - 2.0 * centre[n]) / 2.0).tolist() for n in names}}
@@ -214,7 +230,7 @@ def propagate_card(bar: _Bar, props: dict, unc: dict, cfg: CardUncertaintyConfig
         thermal_sampled = needs_solve(sampled)
         for i in range(cfg.samples):
             p = dict(props, **{k: float(draws[k][i]) for k in sampled})
-            y = evaluate(p, sdt) if thermal_sampled else _restress(centre_s, p, bar, T0)
+            y = evaluate(p, sdt, keep_profile=True) if thermal_sampled else restress(p, centre_s)
             for n in names:
                 rows[n].append(y[n])
         stats = {}
@@ -226,37 +242,14 @@ def propagate_card(bar: _Bar, props: dict, unc: dict, cfg: CardUncertaintyConfig
         result["monte_carlo"] = {"samples": cfg.samples, "seed": cfg.seed, "dt_s": sdt,
                                  "centre_at_sample_dt": {n: centre_s[n].tolist() for n in names},
                                  "statistics": stats}
+    x, centre_profile = profiles[0]
+    band = {"x": x.tolist(), "centre": centre_profile.tolist()}
+    if len(profiles) > 2:              # the Monte Carlo draws' profiles: their 2.5/97.5 % band
+        a = np.asarray([T for _, T in profiles[1:]])
+        band["p2.5"] = np.percentile(a, 2.5, axis=0).tolist()
+        band["p97.5"] = np.percentile(a, 97.5, axis=0).tolist()
+    result["_profile_band"] = band
     return result
-
-
-def _restress(centre: dict, p: dict, bar: _Bar, T0: float) -> dict:
-    """Headline values with the centre temperatures and the stresses of the properties ``p``."""
-    out = dict(centre)
-    t_int = np.asarray(centre["T_interface_K"])
-    K, a = p["bulk_modulus"], p["thermal_expansion"]
-    out["stress_hot_end_Pa"] = np.full(t_int.shape, float(constrained_thermal_stress(K, a, bar.cfg.left_temperature, T0)))
-    out["stress_interface_layer_Pa"] = constrained_thermal_stress(K, a, t_int, T0)
-    return out
-
-
-def profile_band(bar: _Bar, props: dict, unc: dict, cfg, times, n_samples: int, rng) -> dict:
-    """Midline profile over [0, profile_length] at each time: centre and 2.5/97.5 % band of
-    ``n_samples`` thermal draws (for the plot)."""
-    x, T = bar.solve(props, times, bar.cfg.time.dt)
-    sel = x <= cfg.profile_length + 1e-12
-    out = {"x": x[sel].tolist(), "centre": T[:, sel].tolist()}
-    sampled = [k for k in THERMAL if k in cfg.properties and unc.get(k)]
-    if sampled and n_samples > 1:
-        dt = cfg.sample_dt or bar.cfg.time.dt
-        draws = {k: draw_positive(rng, props[k], unc[k], n_samples) for k in sampled}
-        prof = []
-        for i in range(n_samples):
-            _x, Ti = bar.solve(dict(props, **{k: float(draws[k][i]) for k in sampled}), times, dt)
-            prof.append(Ti[:, sel])
-        a = np.asarray(prof)
-        out["p2.5"] = np.percentile(a, 2.5, axis=0).tolist()
-        out["p97.5"] = np.percentile(a, 97.5, axis=0).tolist()
-    return out
 
 
 def _plot(path: Path, cards: dict, bands: dict, times) -> None:
@@ -372,10 +365,10 @@ def run_card_uncertainty(cfg: CardUncertaintyConfig, resolved, out_dir: Path, co
                                  on_solve=lambda: n_solves.__setitem__(0, n_solves[0] + 1))
         except ValueError as exc:
             raise ConfigError(f"{config_path}: card {entry.label!r} ({entry.card}): {exc}") from None
+        bands[entry.label] = res.pop("_profile_band")
         res["card"] = str(entry.card)
         res["card_name"] = card_name
         summary["cards"][entry.label] = res
-        bands[entry.label] = profile_band(bar, props, unc, cfg, times, min(cfg.samples, 100), rng)
         info(f"card-uncertainty: {entry.label}: {n_solves[0]} FDM solves so far", quiet)
     plot = out_dir / "plots" / "midline_temperature_band.png"
     _plot(plot, summary["cards"], bands, times)
@@ -386,5 +379,5 @@ def run_card_uncertainty(cfg: CardUncertaintyConfig, resolved, out_dir: Path, co
     return {"results": summary, "files": [plot, table, out_dir / "profiles.json"], "inputs": inputs}
 
 
-__all__ = ["CardUncertaintyConfig", "run_card_uncertainty", "constrained_thermal_stress", "headline",
+__all__ = ["CardUncertaintyConfig", "run_card_uncertainty", "constrained_thermal_stress", "headline", "headline_stresses",
            "bulk_modulus_of", "draw_positive", "propagate_card", "table_markdown"]
