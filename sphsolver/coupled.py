@@ -189,7 +189,7 @@ class CoupledSystem:
         # held particles and what the thermoelastic term converted (exact for the discrete updates)
         self.ledger = {"boundary_J": 0.0, "thermoelastic_J": 0.0}
         if self.heat_op is not None:   # capacities of the scene's operator (rebuild_heat may refine them)
-            self.heat_capacity_h, self.held_rows_h = self.heat_op.heat_capacity, self.heat_op.held_rows
+            self._set_heat_capacity(self.heat_op.heat_capacity, self.heat_op.held_rows)
 
     # ---------------------------------------------------------------- neighbours
     def rebuild(self, st: CoupledState):
@@ -224,7 +224,7 @@ class CoupledSystem:
         ps = self.ps
         if self.numerics.heat_configuration == "reference" and self.heat_op is not None:
             self.nbr_h, self.cnt_h, self.a_heat = self.heat_op.nbr, self.heat_op.cnt, self.heat_op.a
-            self.heat_capacity_h, self.held_rows_h = self.heat_op.heat_capacity, self.heat_op.held_rows
+            self._set_heat_capacity(self.heat_op.heat_capacity, self.heat_op.held_rows)
         else:
             if self.numerics.heat_configuration == "reference":
                 x, rho = self.x0, self.rho0
@@ -235,9 +235,16 @@ class CoupledSystem:
                                   scheme=self.laplacian, lattice_vol=ps.vol * scale,
                                   cell_vol=ps.cell_vol * scale, ext=ps.cell_ext)
             self.nbr_h, self.cnt_h, self.a_heat = hp.nbr, hp.cnt, hp.a
-            self.heat_capacity_h, self.held_rows_h = hp.heat_capacity, hp.held_rows
+            self._set_heat_capacity(hp.heat_capacity, hp.held_rows)
         self.x_heat = st.x.copy()
         self.heat_rebuilds += 1
+
+    def _set_heat_capacity(self, heat_capacity: np.ndarray, held_rows: np.ndarray) -> None:
+        """The heat operator's capacities m_i c_i [J/K] and held pairs (the ledger's), and
+        m_i c_i te_coef_i, which turns a step's te_sum into its thermoelastic energy (one dot
+        product per step, no temporary)."""
+        self.heat_capacity_h, self.held_rows_h = heat_capacity, held_rows
+        self.te_energy_weight = heat_capacity * self.te_coef
 
     def _check_pairs(self, st: CoupledState):
         ps = self.ps
@@ -291,7 +298,7 @@ class CoupledSystem:
         leapfrog_step(st.solid_state(), self.material, (self.nbr, self.cnt), self.scheme,
                       (self.v_fixed_mask, self.v_fixed, self.any_fixed_v), dt, self.scratch)
         # the fused step added dt te_coef_i te_sum_i to T_i: book that energy
-        self.ledger["thermoelastic_J"] += dt * float(np.dot(self.heat_capacity_h, self.te_coef * self.te_sum))
+        self.ledger["thermoelastic_J"] += dt * float(np.dot(self.te_energy_weight, self.te_sum))
         st.t += dt
         st.step += 1
         # heat conduction: sub-cycled (heat limit < dt) or multi-rate (heat limit > dt)
