@@ -43,12 +43,15 @@ def test_quiet_prints_nothing(monkeypatch, capsys):
 def test_coupled_run_without_a_terminal_prints_progress_lines(tmp_path):
     import os
 
+    args = ("simulate", CONFIGS / "sph" / "plate2d_thermal_deformation.yaml", "--set", "resolution.dx=0.01",
+            "--set", "time.end=0.2", "--set", "time.outputs=[0.1]", "--set", "output_vtu=false")
+    # a fresh clone compiles the numba kernels in the first run: seconds at 0 % with no rate to
+    # give an ETA from; warm the cache first so the lines below are those of a running solver
+    assert run_mdsph(*args, "--out", tmp_path / "warm", "--quiet").returncode == 0
     env_before = os.environ.get("MDSPH_PROGRESS_INTERVAL")
     os.environ["MDSPH_PROGRESS_INTERVAL"] = "0.5"
     try:
-        r = run_mdsph("simulate", CONFIGS / "sph" / "plate2d_thermal_deformation.yaml", "--out", tmp_path / "o",
-                      "--set", "resolution.dx=0.01", "--set", "time.end=0.2", "--set", "time.outputs=[0.1]",
-                      "--set", "output_vtu=false")
+        r = run_mdsph(*args, "--out", tmp_path / "o")
     finally:
         if env_before is None:
             del os.environ["MDSPH_PROGRESS_INTERVAL"]
