@@ -93,6 +93,27 @@ def block_mean_error(values) -> tuple[float, float, float, int]:
     return float(v.mean()), sd, sd / np.sqrt(n), n
 
 
+def block_trend(values, times) -> dict:
+    """Least-squares trend of block estimates ``values`` against their times [s]: the slope
+    [unit/s], its standard error, the drift it implies across the blocks (slope x time span) and
+    whether that drift is significant (|slope| > 2 standard errors). A significant trend means
+    the blocks are not yet samples of one steady state (e.g. a Muller-Plathe profile still
+    building up), so their mean and standard error describe a transient. Needs 3 blocks."""
+    v, t = np.asarray(values, float), np.asarray(times, float)
+    if v.size < 3:
+        return {"slope_per_s": None, "slope_se_per_s": None, "drift": None, "significant": None,
+                "blocks": int(v.size)}
+    A = np.vstack([t - t.mean(), np.ones_like(t)]).T
+    coef, *_ = np.linalg.lstsq(A, v, rcond=None)
+    resid = v - A @ coef
+    s2 = float(resid @ resid) / (v.size - 2)
+    sxx = float(np.sum((t - t.mean()) ** 2))
+    se = float(np.sqrt(s2 / sxx)) if sxx > 0 else float("nan")
+    slope = float(coef[0])
+    return {"slope_per_s": slope, "slope_se_per_s": se, "drift": slope * float(t.max() - t.min()),
+            "significant": bool(abs(slope) > 2.0 * se), "blocks": int(v.size)}
+
+
 def linear_r2(x, y) -> float:
     """Coefficient of determination of the least-squares line through (x, y)."""
     x, y = np.asarray(x, float), np.asarray(y, float)

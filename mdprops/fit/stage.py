@@ -358,7 +358,9 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
     out["conductivity"] = {"value": kappa, "std": kappa_std, "uncertainty_key": unc_key,
                            "blocks_used": res.get("kappa_blocks_used"),
                            "slab_temperature_difference": res.get("slab_temperature_difference_K"),
-                           "npt": (res.get("npt") or {}).get("enabled")}
+                           "npt": (res.get("npt") or {}).get("enabled"),
+                           # not a steady state when the per-block kappa still trends (the mean is then an upper bound)
+                           "steady_state": (res.get("kappa_block_trend") or {}).get("steady_state")}
     # expansion -------------------------------------------------------------
     ex = ins["expansion"]
     e = cfg.expansion

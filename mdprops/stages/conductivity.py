@@ -198,6 +198,11 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
     d_t = float(np.mean(dts))
     kappa_slab = flux / (abs(d_t) / (lz * ANGSTROM / 2)) if d_t else float("nan")
     k_mean, k_std, k_sem, k_n = analysis.block_mean_error(kap)
+    # is the profile in steady state? (the lowest mode of the periodic profile relaxes in
+    # (Lz/2pi)^2/D, a few ps for a 3.4 nm polymer box): a kappa still falling block by block
+    # means the gradient is still building and the mean is an upper bound
+    t_blocks = (tsteps[first:] - tsteps[0] + cfg.block_steps) * cfg.timestep_s
+    trend = analysis.block_trend(kap, t_blocks)
     dt_mean, dt_std, dt_sem, _ = analysis.block_mean_error(dts)
     # the same Eq. from the time-averaged profile and the whole exchanged energy (ratio of means)
     g_all, g_half_diff = analysis.mp_gradient(zc, mean_prof, lz * ANGSTROM, cfg.exclude_bins)
@@ -237,6 +242,13 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
                "kappa_uncertainty_method": "standard error of the per-block kappa (std/sqrt(n) over the blocks "
                                            "after discard_fraction); kappa_std_W_mK is their spread",
                "kappa_blocks_W_mK": kap.tolist(), "kappa_mean_profile_W_mK": kappa_profile,
+               "kappa_block_trend": {"slope_W_mK_per_s": trend["slope_per_s"],
+                                     "slope_se_W_mK_per_s": trend["slope_se_per_s"],
+                                     "drift_W_mK": trend["drift"], "significant": trend["significant"],
+                                     "steady_state": None if trend["significant"] is None else not trend["significant"],
+                                     "meaning": "least-squares trend of the per-block kappa against time; "
+                                                "significant (> 2 standard errors): not yet a steady state, "
+                                                "the mean is then an upper bound of kappa"},
                "heat_flux_W_m2": flux, "temperature_gradient_K_per_m": g_mean,
                "slab_temperature_difference_K": dt_mean, "slab_temperature_difference_sem_K": dt_sem,
                "slab_temperature_difference_std_K": dt_std,

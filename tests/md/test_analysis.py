@@ -83,3 +83,18 @@ def test_thermo_of_an_interrupted_run_is_kept(tmp_path):
     th = read_thermo(log)
     assert th["Step"].tolist() == [0, 10, 10, 20]
     assert th["Density"].tolist() == [1.0, 1.1, 1.1, 1.2]
+
+
+def test_block_trend_flags_a_transient_and_passes_a_steady_series():
+    """A Muller-Plathe kappa that is still falling (exponential approach, as the profile builds
+    up) is flagged; noise around a constant is not (seeded: 2 standard errors is a ~5% test,
+    so the seed is fixed and the slope is checked against its own error)."""
+    rng = np.random.default_rng(3)
+    t = np.arange(1, 7) * 0.25e-12
+    transient = 0.3 + 0.6 * np.exp(-t / 1e-12) + rng.normal(0, 0.01, t.size)
+    tr = analysis.block_trend(transient, t)
+    assert tr["significant"] and tr["slope_per_s"] < 0 and tr["drift"] < -0.2
+    steady = 0.3 + rng.normal(0, 0.01, t.size)
+    st = analysis.block_trend(steady, t)
+    assert not st["significant"] and abs(st["drift"]) < 0.05
+    assert analysis.block_trend([0.3, 0.31], t[:2])["significant"] is None   # too few blocks
