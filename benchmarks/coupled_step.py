@@ -32,9 +32,11 @@ from sphsolver.thermal import build_thermal_operator  # noqa: E402
 SCENE = ROOT / "configs" / "sph" / "plate2d_thermal_deformation.yaml"
 
 
-def throughput(threads: int, steps: int = 300) -> dict:
+def throughput(threads: int, steps: int = 300, momentum_correction: str | None = None) -> dict:
     set_threads(threads)
     sc, _ = load_config(SCENE, Scene)
+    if momentum_correction is not None:
+        sc = sc.model_copy(update={"numerics": sc.numerics.model_copy(update={"momentum_correction": momentum_correction})})
     ps = build_particles(sc, SCENE)
     op = build_thermal_operator(ps, [], sc.numerics.laplacian)
     system = CoupledSystem(ps, sc.numerics, op.src, "corrected", 0.5, 1.0)
@@ -56,17 +58,22 @@ def main():
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--scene-run", action="store_true", help="also run the whole 2 s scene once per repeat")
     ap.add_argument("--json", type=Path, default=ROOT / "runs" / "benchmarks" / "coupled_step.json")
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--momentum-correction", nargs="+", default=[None], choices=["lattice", "particle", "none"],
+                    help="numerics.momentum_correction variants, measured in turn (default: the scene's)")
     args = ap.parse_args()
     out = {"meta": {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": platform.machine(),
                     "cpus": __import__("os").cpu_count(), "repeats": args.repeats,
                     "thread_wait_policy": _threads.WAIT_POLICY}, "results": {}}
-    for th in (1, 2):
-        runs = [throughput(th) for _ in range(args.repeats)]
-        med = statistics.median(r["particle_steps_per_s"] for r in runs)
-        out["results"][f"{th} thread(s)"] = {**runs[0], "particle_steps_per_s": med,
-                                             "all": [r["particle_steps_per_s"] for r in runs]}
-        print(f"coupled step, {th} thread(s): {med:.3g} particle-steps/s (N = {runs[0]['particles']}, "
-              f"neighbour slots {runs[0]['neighbour_width']})", flush=True)
+    for mc in args.momentum_correction:
+        for th in args.threads:
+            runs = [throughput(th, momentum_correction=mc) for _ in range(args.repeats)]
+            med = statistics.median(r["particle_steps_per_s"] for r in runs)
+            key = f"{th} thread(s)" + (f", momentum_correction {mc}" if mc else "")
+            out["results"][key] = {**runs[0], "particle_steps_per_s": med,
+                                   "all": [r["particle_steps_per_s"] for r in runs]}
+            print(f"coupled step, {key}: {med:.3g} particle-steps/s (N = {runs[0]['particles']}, "
+                  f"neighbour slots {runs[0]['neighbour_width']})", flush=True)
     if args.scene_run:
         walls = []
         for _ in range(args.repeats):

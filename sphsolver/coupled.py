@@ -148,8 +148,11 @@ class CoupledSystem:
         # lattice normalisation of the momentum sum's kernel gradient (removes the P-wave bias)
         # (with the corrected velocity gradient only: the plain sums of the paper stay dual to each other)
         nm_ = self.numerics
-        self.gnorm = (lattice_gradient_normalisation(ps.dx, ps.h, ps.dim)
-                      if nm_.momentum_correction and nm_.gradient_correction else 1.0)
+        corrected = nm_.gradient_correction and nm_.momentum_correction != "none"
+        self.gnorm = lattice_gradient_normalisation(ps.dx, ps.h, ps.dim) if corrected else 1.0
+        # 'particle': the stress of the momentum sum carries each particle's M_i^-1 (gnorm then
+        # normalises the viscosity and artificial pressure only)
+        self.particle_correction = bool(corrected and nm_.momentum_correction == "particle")
         self.w_dp = lucy_w(ps.dx, ps.h, ps.dim)
         self.nbar = lucy_w(0.0, ps.h, ps.dim) / self.w_dp if self.w_dp > 0 else 0.0
         n = ps.n
@@ -164,6 +167,7 @@ class CoupledSystem:
         self.any_fixed_v = bool(self.v_fixed_mask.any())
         self.v_schedule = getattr(ps, "v_schedule", None)   # time-dependent prescribed velocities
         self.sigma = np.zeros((n, 3, 3))
+        self.A = np.zeros((n, 3, 3))               # corrected stress over rho^2 (reference momentum sum)
         self.p = np.zeros(n)
         self.sigma_th = np.zeros(n)
         self.work = np.zeros(n)
@@ -176,7 +180,8 @@ class CoupledSystem:
             nu=ps.nu, mu=ps.shear, c_v=ps.c, yield_stress=ps.yield_stress, model=ps.model, nl_a=ps.nl_a,
             nl_b=ps.nl_b, te_coef=self.te_coef))
         self.scheme = tuple(SchemeParams(
-            h=ps.h, dim=ps.dim, correct=nm_.gradient_correction, gnorm=self.gnorm, beta1=nm_.beta1,
+            h=ps.h, dim=ps.dim, correct=nm_.gradient_correction, gnorm=self.gnorm,
+            particle=self.particle_correction, beta1=nm_.beta1,
             beta2=nm_.beta2, gamma=nm_.artificial_pressure, nbar=self.nbar, w_dp=self.w_dp, damping=nm_.damping,
             s_m=nm_.inertia_scaling, gravity=self.gravity))
         self.scratch = tuple(FusedScratch(P=self.P, Q=self.Q, acc=self.acc, drho=self.drho, L=self.L,
@@ -276,7 +281,8 @@ class CoupledSystem:
         scaled_accelerations(st.x, st.v, st.rho, self.mass, self.sigma, self.p, self.E, self.K, self.alpha,
                              self.T0, ps.c, ps.mech, self.nbr, self.cnt, ps.h, ps.dim, nm.beta1, nm.beta2,
                              nm.artificial_pressure, self.nbar, self.w_dp, self.gravity, nm.damping,
-                             nm.inertia_scaling, self.cs, self.acc, self.gnorm)
+                             nm.inertia_scaling, self.cs, self.acc, self.gnorm, self.particle_correction,
+                             self.v_fixed_mask, self.A)
         return self.acc
 
     def synchronized_velocity(self, st: CoupledState) -> np.ndarray:

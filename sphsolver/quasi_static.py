@@ -113,6 +113,7 @@ class QuasiStaticSolver:
         self.te_sum = np.zeros(n)
         self.p = np.zeros(n)
         self.sigma = np.zeros((n, 3, 3))
+        self.A = np.zeros((n, 3, 3))               # corrected stress over rho^2 (residual momentum sum)
         self.sigma_th = np.zeros(n)
         self.cs = np.zeros(n)
         self.res = np.zeros(n)
@@ -126,7 +127,8 @@ class QuasiStaticSolver:
             nu=self.nu, mu=self.mu, c_v=self.c_v, yield_stress=self.yield_stress, model=self.model,
             nl_a=self.nl_a, nl_b=self.nl_b, te_coef=self.te_coef))
         self.scheme = tuple(SchemeParams(
-            h=ps.h, dim=ps.dim, correct=nm.gradient_correction, gnorm=system.gnorm, beta1=nm.beta1,
+            h=ps.h, dim=ps.dim, correct=nm.gradient_correction, gnorm=system.gnorm,
+            particle=system.particle_correction, beta1=nm.beta1,
             beta2=nm.beta2, gamma=nm.artificial_pressure, nbar=system.nbar, w_dp=system.w_dp,
             damping=0.0, s_m=nm.inertia_scaling, gravity=system.gravity))
         self.held = tuple(VelocityBC(fixed_mask=self.fixed_mask, fixed_v=self.fixed_zero, any_fixed=self.any_fixed))
@@ -187,7 +189,8 @@ class QuasiStaticSolver:
         scaled_accelerations(self.x, self.zero_v, self.rho, self.mass, self.sigma, self.p, self.E, self.K,
                              self.alpha, self.T0, self.c_v, self.mech, self.nbr, self.cnt, ps.h, ps.dim,
                              nm.beta1, nm.beta2, nm.artificial_pressure, self.system.nbar, self.system.w_dp,
-                             self.system.gravity, 0.0, nm.inertia_scaling, self.cs, self.acc, self.system.gnorm)
+                             self.system.gravity, 0.0, nm.inertia_scaling, self.cs, self.acc, self.system.gnorm,
+                             self.system.particle_correction, self.fixed_mask, self.A)
         force_residual(self.acc, self.rho, nm.inertia_scaling, self.fixed_mask, self.res)
         d = ps.dim
         plane = self.sigma[:, :d, :d]

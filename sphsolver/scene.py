@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 from typing import Literal, Optional, Union
 
-from pydantic import Field, PositiveFloat, PositiveInt, model_validator
+from pydantic import Field, PositiveFloat, PositiveInt, field_validator, model_validator
 
 from mdsph.config import InputPathField, SafeName, StrictModel, TimeWindow, check_unique_names
 
@@ -346,10 +346,22 @@ class Numerics(StrictModel):
     artificial_pressure: float = Field(0.0, ge=0.0, description="gamma of Monaghan's artificial pressure (0: off; the paper gives no value)")
     gradient_correction: bool = Field(
         True, description="normalise the velocity gradient by M_i^-1 (exact for linear fields, also at free surfaces); false: the paper's plain sums")
-    momentum_correction: bool = Field(
-        True, description="normalise the momentum sum's kernel gradient by the lattice moment (removes the P-wave "
-                          "speed bias of the plain sums: +2.6% in 2D, +0.8% in 1D at h/dx 1.8); applied with "
-                          "gradient_correction (the paper's plain sums, gradient_correction false, stay as printed)")
+    momentum_correction: Literal["lattice", "particle", "none"] = Field(
+        "lattice", description="kernel-gradient correction of the momentum sum (applied with gradient_correction; the "
+                               "paper's plain sums, gradient_correction false, stay as printed): 'lattice' (default): one "
+                               "global factor, the moment of a full neighbourhood (right in the interior, soft at free "
+                               "faces: a 3D bar's P-wave front -2.9% at 41 particles); 'particle': each particle's own "
+                               "M_i^-1 (right stiffness at free faces: the front within 1% in 1D/2D/3D; but beside a "
+                               "held face that carries a normal stress it leaves an odd-even stress pattern, a clamped "
+                               "strip -3.7%: docs/tmc-sph.md); 'none': the plain sum (+2.6% in 2D, +0.8% in 1D at h/dx "
+                               "1.8). true/false are read as 'lattice'/'none' (the earlier boolean key)")
+
+    @field_validator("momentum_correction", mode="before")
+    @classmethod
+    def _momentum_correction_bool(cls, v):
+        if isinstance(v, bool):      # the key was a boolean before 'particle' existed
+            return "lattice" if v else "none"
+        return v
     damping: float = Field(0.0, ge=0.0, description="mass-proportional velocity damping [1/s] (dynamic relaxation for quasi-static runs; 0 = off)")
     cfl: float = Field(0.3, gt=0.0, le=1.0, description="c_s of the paper's CFL dt <= c_s h/(c + |v|)")
     skin: float = Field(0.1, ge=0.0, le=1.0, description="neighbour-list skin as a fraction of h; lists rebuilt when a particle moved skin/2")

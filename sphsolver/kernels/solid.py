@@ -50,6 +50,80 @@ def sym3_inverse_times(l00, l01, l02, l10, l11, l12, l20, l21, l22, m00, m01, m0
     return l00, l01, l02, l10, l11, l12, l20, l21, l22
 
 
+@njit(cache=True, inline="always")
+def sym3_inverse(m00, m01, m02, m11, m12, m22, fallback):
+    """The entries (b00, b01, b02, b11, b12, b22) of M^-1 for a symmetric 3x3 M; ``fallback``
+    times I when M is singular (the same test as ``sym3_inverse_times``)."""
+    c00 = m11 * m22 - m12 * m12
+    c01 = m02 * m12 - m01 * m22
+    c02 = m01 * m12 - m02 * m11
+    det = m00 * c00 + m01 * c01 + m02 * c02
+    if abs(det) > 1e-12 * (abs(m00) + abs(m11) + abs(m22)) ** 3 and det != 0.0:
+        inv = 1.0 / det
+        return (c00 * inv, c01 * inv, c02 * inv, (m00 * m22 - m02 * m02) * inv,
+                (m01 * m02 - m00 * m12) * inv, (m00 * m11 - m01 * m01) * inv)
+    return fallback, 0.0, 0.0, fallback, 0.0, fallback
+
+
+@njit(cache=True, inline="always")
+def gradient_correction_inverse(x, rho, mass, mech, nbr, width, i, h, dim, kfac, inv_h, fallback):
+    """B_i = M_i^-1 with M_i = sum_j V_j x_ij (x) x_ij (-W'/r) over the mechanical neighbours
+    (the matrix of the corrected velocity gradient; ``width`` slots of ``nbr[i]`` are read, a
+    slot holding i itself adds 0); unused dimensions get 1 on the diagonal."""
+    m00 = 0.0; m01 = 0.0; m02 = 0.0; m11 = 0.0; m12 = 0.0; m22 = 0.0
+    xi0 = x[i, 0]; xi1 = x[i, 1]; xi2 = x[i, 2]
+    for k in range(width):
+        j = nbr[i, k]
+        if not mech[j]:
+            continue
+        xij0 = xi0 - x[j, 0]
+        xij1 = xi1 - x[j, 1]
+        xij2 = xi2 - x[j, 2]
+        r2 = xij0 * xij0 + xij1 * xij1 + xij2 * xij2
+        omq = max(1.0 - math.sqrt(r2) * inv_h, 0.0)
+        wv = mass[j] / rho[j] * kfac * omq * omq
+        m00 += wv * xij0 * xij0; m01 += wv * xij0 * xij1; m02 += wv * xij0 * xij2
+        m11 += wv * xij1 * xij1; m12 += wv * xij1 * xij2; m22 += wv * xij2 * xij2
+    if dim < 2:
+        m11 = 1.0; m01 = 0.0; m12 = 0.0
+    if dim < 3:
+        m22 = 1.0; m02 = 0.0; m12 = 0.0
+    return sym3_inverse(m00, m01, m02, m11, m12, m22, fallback)
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def corrected_stress_over_rho2(x, rho, mass, sigma, mech, nbr, cnt, h, dim, particle, gnorm, held, A):
+    """A_i = sigma_i B_i / rho_i^2 (N, 3, 3), the stress the momentum sum pairs with grad W:
+    ``particle`` True: B_i = M_i^-1, the particle's own gradient correction (the free faces'
+    particles get their own, larger B: right stiffness at free faces, edges and corners);
+    False: B = gnorm I (the lattice normalisation of a full neighbourhood; gnorm = 1: the
+    paper's plain sum). Particles with a prescribed velocity component (``held`` (N, 3) bool)
+    keep gnorm I: they act as the wall, and their truncated B would put a spurious force
+    sigma.n sum_j V_j (B_j - B_i) grad W on their free neighbours wherever the held face
+    carries a normal stress (a clamped strip: -3.7 % in sigma_xx). Not symmetric in general.
+    Thermal-only rows: 0."""
+    n = x.shape[0]
+    kfac = 12.0 * lucy_alpha(h, dim) / (h * h)
+    inv_h = 1.0 / h
+    for i in prange(n):
+        if not mech[i]:
+            for a in range(3):
+                for b in range(3):
+                    A[i, a, b] = 0.0
+            continue
+        if particle and not (held[i, 0] or held[i, 1] or held[i, 2]):
+            b00, b01, b02, b11, b12, b22 = gradient_correction_inverse(x, rho, mass, mech, nbr, cnt[i], i, h, dim,
+                                                                       kfac, inv_h, gnorm)
+        else:
+            b00 = gnorm; b01 = 0.0; b02 = 0.0; b11 = gnorm; b12 = 0.0; b22 = gnorm
+        ri2 = 1.0 / (rho[i] * rho[i])
+        for a in range(3):
+            s0 = sigma[i, a, 0]; s1 = sigma[i, a, 1]; s2 = sigma[i, a, 2]
+            A[i, a, 0] = (s0 * b00 + s1 * b01 + s2 * b02) * ri2
+            A[i, a, 1] = (s0 * b01 + s1 * b11 + s2 * b12) * ri2
+            A[i, a, 2] = (s0 * b02 + s1 * b12 + s2 * b22) * ri2
+
+
 @njit(cache=True, parallel=True, fastmath=True)
 def density_rate_and_velocity_gradient(x, v, rho, mass, mech, nbr, cnt, h, dim, correct, drho, L, te_sum):
     """The continuity pass over pairs: drho/dt, velocity gradient l (N,3,3) and te_sum_i = -div v_i
@@ -206,14 +280,17 @@ def update_deviatoric_stress(S, L, strain, mu, nu, yield_stress, model, nl_a, nl
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def momentum_rate(x, v, rho, mass, sigma, p, cs, mech, nbr, cnt, h, dim, beta1, beta2,
+def momentum_rate(x, v, rho, mass, A, p, cs, mech, nbr, cnt, h, dim, beta1, beta2,
                   gamma, nbar, w_dp, gravity, damping, acc, gnorm=1.0):
-    """Pass 2 over pairs: dv_i/dt with viscosity Pi_ij and artificial pressure P^a_ij, plus
-    the optional mass-proportional damping -damping * v_i (dynamic relaxation; 0 = off).
-    ``x``, ``v``, ``acc``: (N, 3), unused components zero."""
+    """Pass 2 over pairs: dv_i/dt = sum_j m_j (A_i + A_j - (Pi_ij + P^a_ij) gnorm I) grad_i W_ij
+    with A = sigma B / rho^2 from ``corrected_stress_over_rho2`` (full 3x3, not symmetric with
+    the particle correction), viscosity Pi_ij and artificial pressure P^a_ij (normalised with
+    the lattice factor gnorm, 1 = paper), plus the optional mass-proportional damping
+    -damping * v_i (dynamic relaxation; 0 = off). ``x``, ``v``, ``acc``: (N, 3), unused
+    components zero."""
     n = x.shape[0]
     alpha_d = lucy_alpha(h, dim)
-    kfac = 12.0 * alpha_d / (h * h) * gnorm   # gnorm: lattice normalisation of grad W (1 = paper)
+    kfac = 12.0 * alpha_d / (h * h)
     inv_h = 1.0 / h
     h2 = h * h
     eps_h2 = 0.01 * h2
@@ -225,8 +302,6 @@ def momentum_rate(x, v, rho, mass, sigma, p, cs, mech, nbr, cnt, h, dim, beta1, 
         a2 = 0.0
         if mech[i]:
             ri2 = 1.0 / (rho[i] * rho[i])
-            si00 = sigma[i, 0, 0] * ri2; si11 = sigma[i, 1, 1] * ri2; si22 = sigma[i, 2, 2] * ri2
-            si01 = sigma[i, 0, 1] * ri2; si02 = sigma[i, 0, 2] * ri2; si12 = sigma[i, 1, 2] * ri2
             api = abs(p[i]) * ri2
             xi0 = x[i, 0]; xi1 = x[i, 1]; xi2 = x[i, 2]
             vi0 = v[i, 0]; vi1 = v[i, 1]; vi2 = v[i, 2]
@@ -255,15 +330,13 @@ def momentum_rate(x, v, rho, mass, sigma, p, cs, mech, nbr, cnt, h, dim, beta1, 
                     fw = alpha_d * (1.0 + 3.0 * q) * omq * omq * omq / w_dp
                     iso += gamma * (api + abs(p[j]) * rj2) * fw ** nbar
                 mj = mass[j]
-                s00 = si00 + sigma[j, 0, 0] * rj2 - iso
-                s11 = si11 + sigma[j, 1, 1] * rj2 - iso
-                s22 = si22 + sigma[j, 2, 2] * rj2 - iso
-                s01 = si01 + sigma[j, 0, 1] * rj2
-                s02 = si02 + sigma[j, 0, 2] * rj2
-                s12 = si12 + sigma[j, 1, 2] * rj2
-                a0 += mj * (s00 * g0 + s01 * g1 + s02 * g2)
-                a1 += mj * (s01 * g0 + s11 * g1 + s12 * g2)
-                a2 += mj * (s02 * g0 + s12 * g1 + s22 * g2)
+                iso *= gnorm
+                a0 += mj * ((A[i, 0, 0] + A[j, 0, 0] - iso) * g0 + (A[i, 0, 1] + A[j, 0, 1]) * g1
+                            + (A[i, 0, 2] + A[j, 0, 2]) * g2)
+                a1 += mj * ((A[i, 1, 0] + A[j, 1, 0]) * g0 + (A[i, 1, 1] + A[j, 1, 1] - iso) * g1
+                            + (A[i, 1, 2] + A[j, 1, 2]) * g2)
+                a2 += mj * ((A[i, 2, 0] + A[j, 2, 0]) * g0 + (A[i, 2, 1] + A[j, 2, 1]) * g1
+                            + (A[i, 2, 2] + A[j, 2, 2] - iso) * g2)
             acc[i, 0] = a0 + gravity[0] - damping * vi0
             acc[i, 1] = a1 + gravity[1] - damping * vi1
             acc[i, 2] = a2 + gravity[2] - damping * vi2
@@ -330,13 +403,14 @@ def _drift_and_heat(x, v, rho, drho, T, te_coef, te_sum, dt):
 
 @njit(cache=True)
 def scaled_accelerations(x, v, rho, mass, sigma, p, E, K, alpha, T0, c_v, mech, nbr, cnt, h, dim, beta1,
-                         beta2, gamma, nbar, w_dp, gravity, damping, s_m, cs, acc, gnorm=1.0):
+                         beta2, gamma, nbar, w_dp, gravity, damping, s_m, cs, acc, gnorm, particle, held, A):
     """dv/dt with inertia scaling s_m, reproducing a mechanics-only mass scaling m' = s_m m:
     elastic and artificial-pressure terms carry 1/s_m; the viscosity Pi' = (...)/(s_m rhobar)
     times m'_j = s_m m_j does not, and mass-proportional damping stays -damping v, so both are
     pre-multiplied by s_m before the global division. Fills the wave speeds ``cs`` too."""
     adiabatic_sound_speed(E, K, alpha, T0, c_v, rho, s_m, mech, cs)
-    momentum_rate(x, v, rho, mass, sigma, p, cs, mech, nbr, cnt, h, dim, beta1 * s_m, beta2 * s_m,
+    corrected_stress_over_rho2(x, rho, mass, sigma, mech, nbr, cnt, h, dim, particle, gnorm, held, A)
+    momentum_rate(x, v, rho, mass, A, p, cs, mech, nbr, cnt, h, dim, beta1 * s_m, beta2 * s_m,
                   gamma, nbar, w_dp, gravity, damping * s_m, acc, gnorm)
     if s_m != 1.0:
         inv = 1.0 / s_m
@@ -363,7 +437,7 @@ def mechanical_step(state, material, neighbours, scheme, bc, dt, scratch):
     cauchy_stress(st.S, st.rho, mat.rho0, mat.K, mat.alpha, st.T, mat.T0, mech, w.p, w.sigma, w.sigma_th)
     scaled_accelerations(st.x, st.v, st.rho, mat.mass, w.sigma, w.p, mat.E, mat.K, mat.alpha, mat.T0, mat.c_v, mech,
                          nb.nbr, nb.cnt, h, dim, sp.beta1, sp.beta2, sp.gamma, sp.nbar, sp.w_dp, sp.gravity,
-                         sp.damping, sp.s_m, w.cs, w.acc, sp.gnorm)
+                         sp.damping, sp.s_m, w.cs, w.acc, sp.gnorm, sp.particle, b.fixed_mask, w.A)
     _kick(st.v, w.acc, dt, b.fixed_mask, b.fixed_v, b.any_fixed)
     density_rate_and_velocity_gradient(st.x, st.v, st.rho, mat.mass, mech, nb.nbr, nb.cnt, h, dim, sp.correct,
                                        w.drho, w.L, w.te_sum)

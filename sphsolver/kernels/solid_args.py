@@ -36,10 +36,12 @@ SolidMaterial = namedtuple("SolidMaterial",
 Neighbours = namedtuple("Neighbours", "nbr cnt")
 
 # Scheme parameters: smoothing length h, dimension, corrected velocity gradient (bool), lattice
-# normalisation gnorm of the momentum sum's grad W (1 = paper), viscosity beta1, beta2,
+# normalisation gnorm of the momentum sum's grad W (1 = paper), particle (bool: the momentum
+# sum's stress is corrected with each particle's own M_i^-1, gnorm then normalises only the
+# viscosity and artificial pressure), viscosity beta1, beta2,
 # artificial pressure gamma with its exponent nbar and W(dx) w_dp, mass-proportional damping
 # [1/s], inertia scaling s_m, and the body-force acceleration gravity (3,) [m/s^2].
-SchemeParams = namedtuple("SchemeParams", "h dim correct gnorm beta1 beta2 gamma nbar w_dp damping s_m gravity")
+SchemeParams = namedtuple("SchemeParams", "h dim correct gnorm particle beta1 beta2 gamma nbar w_dp damping s_m gravity")
 
 # Prescribed velocity components: fixed_mask (N, 3) bool, fixed_v (N, 3) [m/s], any_fixed (bool:
 # False skips the mask in the kick).
@@ -53,14 +55,15 @@ FusedScratch = namedtuple("FusedScratch", "P Q acc drho L te_sum")
 
 # Work arrays and outputs of the reference step: pressure p (N,), Cauchy stress sigma (N, 3, 3),
 # thermal stress sigma_th (N,), wave speed cs (N,), acc, drho, L, te_sum as above, and a
-# (N, 3, 3) per-particle scratch for the stress rate.
-ReferenceScratch = namedtuple("ReferenceScratch", "p sigma sigma_th cs acc drho L te_sum rate")
+# (N, 3, 3) per-particle scratch for the stress rate, and A (N, 3, 3) the corrected stress over
+# rho^2 of the momentum sum (kernels.solid.corrected_stress_over_rho2).
+ReferenceScratch = namedtuple("ReferenceScratch", "p sigma sigma_th cs acc drho L te_sum rate A")
 
 
 @njit(cache=True)
 def without_damping(scheme):
     """``scheme`` with the mass-proportional damping set to 0 (as a SchemeParams)."""
     sp = SchemeParams(*scheme)
-    return SchemeParams(h=sp.h, dim=sp.dim, correct=sp.correct, gnorm=sp.gnorm, beta1=sp.beta1,
+    return SchemeParams(h=sp.h, dim=sp.dim, correct=sp.correct, gnorm=sp.gnorm, particle=sp.particle, beta1=sp.beta1,
                         beta2=sp.beta2, gamma=sp.gamma, nbar=sp.nbar, w_dp=sp.w_dp, damping=0.0,
                         s_m=sp.s_m, gravity=sp.gravity)

@@ -7,7 +7,7 @@ composition to round-off (tests/sph/test_solid_step.py). SI units throughout.
 
 Why it is faster (docs/benchmarks.md, "coupled step"):
 * **Packed neighbour data.** Before each pair pass the fields a neighbour j contributes are
-  copied into one row per particle: sigma/rho^2, wave speed, density, mass for the momentum
+  copied into one row per particle: the corrected stress sigma B/rho^2, wave speed, density, mass for the momentum
   pass (``pack_stress_state``); position, half-step velocity, mass, volume for the
   continuity pass (written by the momentum pass's tail). The 1/rho_j^2 division leaves the pair loop and a neighbour's data sit
   in one or two cache lines.
@@ -33,24 +33,31 @@ import numpy as np
 from numba import njit, prange
 
 from .lucy import lucy_alpha
-from .solid import sym3_inverse_times
+from .solid import gradient_correction_inverse, sym3_inverse_times
 from .solid_args import FusedScratch, Neighbours, SchemeParams, SolidMaterial, SolidState, VelocityBC
 
-# packed momentum rows: x, v, sigma/rho^2 (Voigt), |p|/rho^2, c, rho, m (0 if thermal-only)
-MOM_WIDTH_2D = 12   # x0 x1 v0 v1 s00 s11 s01 ap c rho m (pad)
-MOM_WIDTH_3D = 16   # x0 x1 x2 v0 v1 v2 s00 s11 s22 s01 s02 s12 ap c rho m
+# packed momentum rows: x, v, A = sigma B/rho^2 (full: not symmetric with the particle correction), |p|/rho^2, c, rho, m
+# (m = 0 if thermal-only)
+MOM_WIDTH_2D = 12   # x0 x1 v0 v1 a00 a11 a01 ap c rho m a10    (a = sigma B / rho^2)
+MOM_WIDTH_3D = 20   # x0 x1 x2 v0 v1 v2 a00 a11 a22 a01 a02 a12 ap c rho m a10 a20 a21 (pad)
 # packed kinematics rows: x, v, m, V (both 0 if thermal-only)
 KIN_WIDTH_2D = 6    # x0 x1 v0 v1 m V
 KIN_WIDTH_3D = 8    # x0 x1 x2 v0 v1 v2 m V
 
 
 @njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
-def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s_m, wide, P):
+def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s_m, wide, P,
+                      nbr, h, dim, particle, gnorm, held):
     """Cauchy stress sigma = S - [K (rho/rho0 - 1) + 3 K alpha (T - T0)] I (paper EOS and
-    thermal term), divided by rho^2, the adiabatic wave speed
-    c = sqrt([E + (3 K alpha)^2 T0/(rho c_v)]/(rho s_m)) and |p|/rho^2, packed per particle.
-    ``wide`` False: the 2D layout (MOM_WIDTH_2D), True: 3D (MOM_WIDTH_3D)."""
+    thermal term) as A = sigma B / rho^2 (B = M_i^-1, the particle's gradient correction, when
+    ``particle``; else gnorm I: see ``kernels.solid.corrected_stress_over_rho2``), the adiabatic
+    wave speed c = sqrt([E + (3 K alpha)^2 T0/(rho c_v)]/(rho s_m)) and |p|/rho^2, packed per
+    particle (particles with a prescribed velocity, ``held``, keep gnorm I: the wall). ``wide``
+    False: the 2D layout (MOM_WIDTH_2D), True: 3D (MOM_WIDTH_3D)."""
     n = x.shape[0]
+    width = nbr.shape[1]
+    kfac = 12.0 * lucy_alpha(h, dim) / (h * h)
+    inv_h = 1.0 / h
     for i in prange(n):
         if not mech[i]:
             continue            # thermal-only rows stay zero (m = 0: no contribution)
@@ -67,44 +74,61 @@ def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s
             iso = 0.0
             c = 0.0
             m = 0.0
+        if particle and not (held[i, 0] or held[i, 1] or held[i, 2]):
+            b00, b01, b02, b11, b12, b22 = gradient_correction_inverse(x, rho, mass, mech, nbr, width, i, h, dim,
+                                                                       kfac, inv_h, gnorm)
+        else:
+            b00 = gnorm; b01 = 0.0; b02 = 0.0; b11 = gnorm; b12 = 0.0; b22 = gnorm
+        s00 = (S[i, 0, 0] - iso) * ri2
+        s11 = (S[i, 1, 1] - iso) * ri2
+        s01 = S[i, 0, 1] * ri2
         if wide:
+            s22 = (S[i, 2, 2] - iso) * ri2
+            s02 = S[i, 0, 2] * ri2
+            s12 = S[i, 1, 2] * ri2
             P[i, 0] = x[i, 0]; P[i, 1] = x[i, 1]; P[i, 2] = x[i, 2]
             P[i, 3] = v[i, 0]; P[i, 4] = v[i, 1]; P[i, 5] = v[i, 2]
-            P[i, 6] = (S[i, 0, 0] - iso) * ri2
-            P[i, 7] = (S[i, 1, 1] - iso) * ri2
-            P[i, 8] = (S[i, 2, 2] - iso) * ri2
-            P[i, 9] = S[i, 0, 1] * ri2
-            P[i, 10] = S[i, 0, 2] * ri2
-            P[i, 11] = S[i, 1, 2] * ri2
+            P[i, 6] = s00 * b00 + s01 * b01 + s02 * b02           # a00
+            P[i, 7] = s01 * b01 + s11 * b11 + s12 * b12           # a11
+            P[i, 8] = s02 * b02 + s12 * b12 + s22 * b22           # a22
+            P[i, 9] = s00 * b01 + s01 * b11 + s02 * b12           # a01
+            P[i, 10] = s00 * b02 + s01 * b12 + s02 * b22          # a02
+            P[i, 11] = s01 * b02 + s11 * b12 + s12 * b22          # a12
             P[i, 12] = abs(p) * ri2
             P[i, 13] = c
             P[i, 14] = rho[i]
             P[i, 15] = m
+            P[i, 16] = s01 * b00 + s11 * b01 + s12 * b02          # a10
+            P[i, 17] = s02 * b00 + s12 * b01 + s22 * b02          # a20
+            P[i, 18] = s02 * b01 + s12 * b11 + s22 * b12          # a21
+            P[i, 19] = 0.0
         else:
+            # plane strain / 1D: the in-plane block of sigma B (B's z row and column do not enter)
             P[i, 0] = x[i, 0]; P[i, 1] = x[i, 1]
             P[i, 2] = v[i, 0]; P[i, 3] = v[i, 1]
-            P[i, 4] = (S[i, 0, 0] - iso) * ri2
-            P[i, 5] = (S[i, 1, 1] - iso) * ri2
-            P[i, 6] = S[i, 0, 1] * ri2
+            P[i, 4] = s00 * b00 + s01 * b01                       # a00
+            P[i, 5] = s01 * b01 + s11 * b11                       # a11
+            P[i, 6] = s00 * b01 + s01 * b11                       # a01
             P[i, 7] = abs(p) * ri2
             P[i, 8] = c
             P[i, 9] = rho[i]
             P[i, 10] = m
-            P[i, 11] = 0.0
+            P[i, 11] = s01 * b00 + s11 * b01                      # a10
 
 
 @njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
 def momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, gravity, damping, s_m,
                          v, fixed_mask, fixed_v, any_fixed, dt, acc, Q, gnorm=1.0):
-    """Momentum equation (paper), 1D/2D: dv_i/dt = sum_j m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2
-    - Pi_ij I - P^a_ij I) grad_i W_ij + g, with inertia scaling s_m (elastic and artificial
+    """Momentum equation (paper), 1D/2D: dv_i/dt = sum_j m_j (A_i + A_j - gnorm (Pi_ij + P^a_ij) I)
+    grad_i W_ij + g with A = sigma B / rho^2 packed by ``pack_stress_state`` (B = gnorm I: the
+    paper's sigma/rho^2 sum with the lattice normalisation), with inertia scaling s_m (elastic and artificial
     pressure terms and g over s_m, viscosity and damping -damping v_i not: a mechanics-only
     mass scaling), then the kick and particle i's kinematics row ``Q`` (KIN_WIDTH_2D) for
     the continuity pass. ``P``: MOM_WIDTH_2D rows from ``pack_stress_state``."""
     n = P.shape[0]
     w = nbr.shape[1]
     alpha_d = lucy_alpha(h, dim)
-    kfac = 12.0 * alpha_d / (h * h) * gnorm   # gnorm: lattice normalisation of grad W (1 = paper)
+    kfac = 12.0 * alpha_d / (h * h)           # stress: A carries the correction; gnorm: Pi and P^a
     inv_h = 1.0 / h
     eps_h2 = 0.01 * h * h
     inv_s = 1.0 / s_m
@@ -118,7 +142,7 @@ def momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
         a1 = 0.0
         xi0 = P[i, 0]; xi1 = P[i, 1]
         vi0 = P[i, 2]; vi1 = P[i, 3]
-        si00 = P[i, 4]; si11 = P[i, 5]; si01 = P[i, 6]
+        si00 = P[i, 4]; si11 = P[i, 5]; si01 = P[i, 6]; si10 = P[i, 11]
         api = P[i, 7]; ci = P[i, 8]; rhoi = P[i, 9]
         # two loops: the artificial-pressure power inside a branch stops vectorisation
         if use_ap:
@@ -137,11 +161,13 @@ def momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
                 iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 8]) * d) / (d * d * 0.5 * (rhoi + P[j, 9]))
                 fw = alpha_d * (1.0 + 3.0 * q) * omq * omq * omq / w_dp
                 iso += gamma * (api + P[j, 7]) * fw ** nbar
+                iso *= gnorm
                 s00 = si00 + P[j, 4] - iso
                 s11 = si11 + P[j, 5] - iso
                 s01 = si01 + P[j, 6]
+                s10 = si10 + P[j, 11]
                 a0 += f * (s00 * xij0 + s01 * xij1)
-                a1 += f * (s01 * xij0 + s11 * xij1)
+                a1 += f * (s10 * xij0 + s11 * xij1)
         else:
             for k in range(w):
                 j = nbr[i, k]
@@ -155,12 +181,13 @@ def momentum_and_kick_2d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
                 # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
                 hv = h * vx
                 d = r2 + eps_h2
-                iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 8]) * d) / (d * d * 0.5 * (rhoi + P[j, 9]))
+                iso = gnorm * hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 8]) * d) / (d * d * 0.5 * (rhoi + P[j, 9]))
                 s00 = si00 + P[j, 4] - iso
                 s11 = si11 + P[j, 5] - iso
                 s01 = si01 + P[j, 6]
+                s10 = si10 + P[j, 11]
                 a0 += f * (s00 * xij0 + s01 * xij1)
-                a1 += f * (s01 * xij0 + s11 * xij1)
+                a1 += f * (s10 * xij0 + s11 * xij1)
         a0 = (a0 + gravity[0] - damping * s_m * vi0) * inv_s
         a1 = (a1 + gravity[1] - damping * s_m * vi1) * inv_s
         acc[i, 0] = a0
@@ -187,7 +214,7 @@ def momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
     n = P.shape[0]
     w = nbr.shape[1]
     alpha_d = lucy_alpha(h, dim)
-    kfac = 12.0 * alpha_d / (h * h) * gnorm   # gnorm: lattice normalisation of grad W (1 = paper)
+    kfac = 12.0 * alpha_d / (h * h)           # stress: A carries the correction; gnorm: Pi and P^a
     inv_h = 1.0 / h
     eps_h2 = 0.01 * h * h
     inv_s = 1.0 / s_m
@@ -204,6 +231,7 @@ def momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
         vi0 = P[i, 3]; vi1 = P[i, 4]; vi2 = P[i, 5]
         si00 = P[i, 6]; si11 = P[i, 7]; si22 = P[i, 8]
         si01 = P[i, 9]; si02 = P[i, 10]; si12 = P[i, 11]
+        si10 = P[i, 16]; si20 = P[i, 17]; si21 = P[i, 18]
         api = P[i, 12]; ci = P[i, 13]; rhoi = P[i, 14]
         # two loops: the artificial-pressure power inside a branch stops vectorisation
         if use_ap:
@@ -223,15 +251,19 @@ def momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
                 iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 13]) * d) / (d * d * 0.5 * (rhoi + P[j, 14]))
                 fw = alpha_d * (1.0 + 3.0 * q) * omq * omq * omq / w_dp
                 iso += gamma * (api + P[j, 12]) * fw ** nbar
+                iso *= gnorm
                 s00 = si00 + P[j, 6] - iso
                 s11 = si11 + P[j, 7] - iso
                 s22 = si22 + P[j, 8] - iso
                 s01 = si01 + P[j, 9]
                 s02 = si02 + P[j, 10]
                 s12 = si12 + P[j, 11]
+                s10 = si10 + P[j, 16]
+                s20 = si20 + P[j, 17]
+                s21 = si21 + P[j, 18]
                 a0 += f * (s00 * xij0 + s01 * xij1 + s02 * xij2)
-                a1 += f * (s01 * xij0 + s11 * xij1 + s12 * xij2)
-                a2 += f * (s02 * xij0 + s12 * xij1 + s22 * xij2)
+                a1 += f * (s10 * xij0 + s11 * xij1 + s12 * xij2)
+                a2 += f * (s20 * xij0 + s21 * xij1 + s22 * xij2)
         else:
             for k in range(w):
                 j = nbr[i, k]
@@ -246,16 +278,19 @@ def momentum_and_kick_3d(P, nbr, mech, h, dim, beta1, beta2, gamma, nbar, w_dp, 
                 # Pi_ij = (-b1 cbar mu + b2 mu^2)/rhobar, mu = h vx/d: one division
                 hv = h * vx
                 d = r2 + eps_h2
-                iso = hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 13]) * d) / (d * d * 0.5 * (rhoi + P[j, 14]))
+                iso = gnorm * hv * (b2 * hv - b1 * 0.5 * (ci + P[j, 13]) * d) / (d * d * 0.5 * (rhoi + P[j, 14]))
                 s00 = si00 + P[j, 6] - iso
                 s11 = si11 + P[j, 7] - iso
                 s22 = si22 + P[j, 8] - iso
                 s01 = si01 + P[j, 9]
                 s02 = si02 + P[j, 10]
                 s12 = si12 + P[j, 11]
+                s10 = si10 + P[j, 16]
+                s20 = si20 + P[j, 17]
+                s21 = si21 + P[j, 18]
                 a0 += f * (s00 * xij0 + s01 * xij1 + s02 * xij2)
-                a1 += f * (s01 * xij0 + s11 * xij1 + s12 * xij2)
-                a2 += f * (s02 * xij0 + s12 * xij1 + s22 * xij2)
+                a1 += f * (s10 * xij0 + s11 * xij1 + s12 * xij2)
+                a2 += f * (s20 * xij0 + s21 * xij1 + s22 * xij2)
         a0 = (a0 + gravity[0] - damping * s_m * vi0) * inv_s
         a1 = (a1 + gravity[1] - damping * s_m * vi1) * inv_s
         a2 = (a2 + gravity[2] - damping * s_m * vi2) * inv_s
@@ -460,7 +495,7 @@ def leapfrog_step(state, material, neighbours, scheme, bc, dt, scratch):
     mech, h, dim = mat.mech, sp.h, sp.dim
     wide = dim == 3
     pack_stress_state(st.x, st.v, st.rho, mat.mass, st.S, st.T, mat.rho0, mat.K, mat.alpha, mat.T0, mat.E,
-                      mat.c_v, mech, sp.s_m, wide, w.P)
+                      mat.c_v, mech, sp.s_m, wide, w.P, nbr, h, dim, sp.particle, sp.gnorm, b.fixed_mask)
     if wide:
         momentum_and_kick_3d(w.P, nbr, mech, h, dim, sp.beta1, sp.beta2, sp.gamma, sp.nbar, sp.w_dp, sp.gravity,
                              sp.damping, sp.s_m, st.v, b.fixed_mask, b.fixed_v, b.any_fixed, dt, w.acc, w.Q,

@@ -68,33 +68,34 @@ def body(dim, seed, model_mix, thermal_only):
     return state, par
 
 
-def groups(st, p, correct, beta, gamma, damping, s_m, gravity):
+def groups(st, p, correct, beta, gamma, damping, s_m, gravity, particle=False, gnorm=1.0):
     """The step kernels' argument groups (kernels.solid_args), as plain tuples."""
     state = tuple(SolidState(**st))
     material = tuple(SolidMaterial(**{f: p[f] for f in SolidMaterial._fields}))
-    scheme = tuple(SchemeParams(h=p["h"], dim=p["dim"], correct=correct, gnorm=1.0, beta1=beta, beta2=beta,
+    scheme = tuple(SchemeParams(h=p["h"], dim=p["dim"], correct=correct, gnorm=gnorm, particle=particle,
+                                beta1=beta, beta2=beta,
                                 gamma=gamma, nbar=p["nbar"], w_dp=p["w_dp"], damping=damping, s_m=s_m,
                                 gravity=gravity))
     bc = tuple(VelocityBC(fixed_mask=p["fixed_mask"], fixed_v=p["fixed_v"], any_fixed=True))
     return state, material, (p["nbr"], p["cnt"]), scheme, bc
 
 
-def run_reference(st, p, steps, dt, correct, beta, gamma, damping, s_m, gravity):
+def run_reference(st, p, steps, dt, correct, beta, gamma, damping, s_m, gravity, **kw):
     n = st["x"].shape[0]
     w = ReferenceScratch(p=np.zeros(n), sigma=np.zeros((n, 3, 3)), sigma_th=np.zeros(n), cs=np.zeros(n),
                          acc=np.zeros((n, 3)), drho=np.zeros(n), L=np.zeros((n, 3, 3)), te_sum=np.zeros(n),
-                         rate=np.zeros((n, 3, 3)))
-    args = groups(st, p, correct, beta, gamma, damping, s_m, gravity)
+                         rate=np.zeros((n, 3, 3)), A=np.zeros((n, 3, 3)))
+    args = groups(st, p, correct, beta, gamma, damping, s_m, gravity, **kw)
     for _ in range(steps):
         mechanical_step(*args, dt, tuple(w))
     return w.acc
 
 
-def run_fused(st, p, steps, dt, correct, beta, gamma, damping, s_m, gravity):
+def run_fused(st, p, steps, dt, correct, beta, gamma, damping, s_m, gravity, **kw):
     n = st["x"].shape[0]
     P, Q = work_arrays(n, p["dim"])
     w = FusedScratch(P=P, Q=Q, acc=np.zeros((n, 3)), drho=np.zeros(n), L=np.zeros((n, 3, 3)), te_sum=np.zeros(n))
-    args = groups(st, p, correct, beta, gamma, damping, s_m, gravity)
+    args = groups(st, p, correct, beta, gamma, damping, s_m, gravity, **kw)
     for _ in range(steps):
         leapfrog_step(*args, dt, tuple(w))
     return w.acc
@@ -112,15 +113,23 @@ CASES = [
 ]
 
 
+@pytest.mark.parametrize("correction", ["plain", "lattice", "particle"])
 @pytest.mark.parametrize("dim,correct,beta,gamma,damping,s_m,mix,thermal_only", CASES)
-def test_fused_step_equals_reference_terms(dim, correct, beta, gamma, damping, s_m, mix, thermal_only):
+def test_fused_step_equals_reference_terms(dim, correct, beta, gamma, damping, s_m, mix, thermal_only, correction):
+    """Both step compositions agree to round-off with each momentum correction: the plain sum
+    (gnorm 1), a lattice factor (gnorm 1.05 on the stress, viscosity and artificial pressure)
+    and the particle's own M_i^-1 on the stress (gnorm on the viscosity and artificial
+    pressure), whose non-symmetric sigma B the fused kernels pack in their extra slots."""
+    if correction != "plain" and not correct:
+        pytest.skip("the corrections apply with the corrected velocity gradient")
+    kw = {"plain": {}, "lattice": {"gnorm": 1.05}, "particle": {"gnorm": 1.05, "particle": True}}[correction]
     st_ref, par = body(dim, 7 + dim, mix, thermal_only)
     st_new = {k: a.copy() for k, a in st_ref.items()}
     x_init = st_ref["x"].copy()
     gravity = np.array([0.0, -9.81, 0.0]) if dim >= 2 else np.array([-9.81, 0.0, 0.0])
     dt = 2e-5
-    acc_ref = run_reference(st_ref, par, 20, dt, correct, beta, gamma, damping, s_m, gravity)
-    acc_new = run_fused(st_new, par, 20, dt, correct, beta, gamma, damping, s_m, gravity)
+    acc_ref = run_reference(st_ref, par, 20, dt, correct, beta, gamma, damping, s_m, gravity, **kw)
+    acc_new = run_fused(st_new, par, 20, dt, correct, beta, gamma, damping, s_m, gravity, **kw)
     moved = np.abs(st_ref["x"] - x_init).max()
     assert moved > 1e-6                                       # the body really deformed
     if mix:

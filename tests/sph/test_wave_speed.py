@@ -1,12 +1,18 @@
 """The P-wave speed of the solid converges to the analytical value under refinement.
 
 A bar (wide in 2D/3D, measured on its centre line) with nu = 0 (P-wave modulus = E, no
-lateral coupling), pushed at one end: the compression front travels at c = sqrt(E/rho). The plain SPH momentum sum carries the kernel's
-lattice moment (1.053 in 2D, 1.016 in 1D at h/dx 1.8), i.e. c +2.6% / +0.8%, the same at
-every resolution; the lattice normalisation of the momentum gradient (default) removes it.
+lateral coupling), pushed at one end: the compression front travels at c = sqrt(E/rho)
+(with nu = 0 the plane wave leaves the free lateral faces traction-free: no dispersion in
+the exact solution). The plain SPH momentum sum carries the kernel's lattice moment (1.053 in
+2D, 1.016 in 1D at h/dx 1.8), i.e. c +2.6% / +0.8%, the same at every resolution. One global
+lattice factor removes it in the interior but leaves the particles near the free lateral faces
+soft (their truncated neighbourhoods have a smaller moment): the front then lags by a fraction
+that shrinks with the share of near-face particles, first order in dx/width (2D n = 81: -1.0,
+-0.7, -0.15% at widths 0.25, 0.5, 1.0; 3D width 0.25: -5.5, -2.9, -2.0% at n = 21/41/61). The
+default corrects each particle's stress with its own M_i^-1 (``momentum_correction:
+particle``), which is exact for linear stress fields at the faces too.
 """
 import math
-import os
 
 import numpy as np
 import pytest
@@ -21,7 +27,7 @@ E, RHO = 1.0e9, 1000.0
 C = math.sqrt(E / RHO)
 
 
-def measured_speed(dim, n, h_over_dx=1.8, correction=True):
+def measured_speed(dim, n, h_over_dx=1.8, correction="particle"):
     """Front speed: the face x = 0 is pushed at V from t = 0; the point where the centre line's
     velocity crosses V/2 is tracked while the front crosses the middle of the bar, and its speed
     is the slope of a straight-line fit (start-up and end effects drop out)."""
@@ -71,32 +77,36 @@ def measured_speed(dim, n, h_over_dx=1.8, correction=True):
     return float(slope)
 
 
-@pytest.mark.parametrize("dim", [1, 2])
+@pytest.mark.parametrize("dim", [1, 2, 3])
 def test_p_wave_speed_converges_to_analytical(dim):
-    """1D: -0.36, -0.13, -0.05% at n = 41/81/161 (plain sums: +0.4, +0.7, +0.75%, i.e. toward
-    the +0.8% bias); 2D: -1.6, -0.7% at n = 41/81 (plain: +1.0, +1.9%, toward +2.6%)."""
-    ns = {1: (41, 81, 161), 2: (41, 81)}[dim]
+    """Measured with the particle correction (default): 1D -0.36, -0.13, -0.05% at n =
+    41/81/161 (plain sums: +0.4, +0.7, +0.75%, toward the +0.8% bias); 2D -0.59, -0.23% at
+    n = 41/81 (lattice factor: -1.6, -0.7%); 3D -0.95, -0.36% at n = 21/41 (lattice factor:
+    -5.5, -2.9%). 1% is the floor of the acceptance; the first-order measurement of the front
+    (a V/2 crossing interpolated between particles) is itself ~0.1-0.5% at these sizes."""
+    ns = {1: (41, 81, 161), 2: (41, 81), 3: (21, 41)}[dim]
     errs = [abs(measured_speed(dim, n) / C - 1.0) for n in ns]
     assert errs[-1] <= 0.01, errs
     assert all(b < a for a, b in zip(errs, errs[1:])), errs      # converging
 
 
-@pytest.mark.skipif(os.environ.get("MDSPH_SPH_LONG") != "1", reason="3D wave speed: ~2 min; set MDSPH_SPH_LONG=1")
-def test_p_wave_speed_3d_converges():
-    """3D converges more slowly (-5.5, -2.9, -2.0% at n = 21/41/61, measured; n = 61 takes
-    minutes): the trend on 21/41 (opt-in, beyond the CI budget); the 1% target is not shown in 3D."""
-    errs = [abs(measured_speed(3, n) / C - 1.0) for n in (21, 41)]
-    assert errs[1] < 0.7 * errs[0] and errs[1] <= 0.035, errs
-
-
 def test_plain_sums_carry_the_lattice_bias():
     """The test can fail: the paper's plain momentum sum in 2D runs fast, toward +2.6%."""
-    err = measured_speed(2, 81, correction=False) / C - 1.0
+    err = measured_speed(2, 81, correction="none") / C - 1.0
     assert 0.01 < err < 0.04, err
+
+
+def test_a_lattice_factor_leaves_the_free_faces_soft():
+    """The test can fail: with one global lattice factor the 3D bar's front lags (its near-face
+    particles, a large share at 21 particles across 6 in the width, are soft), -5.5% measured;
+    the particle correction brings it within 1% (test above)."""
+    err = measured_speed(3, 21, correction="lattice") / C - 1.0
+    assert -0.08 < err < -0.03, err
 
 
 @pytest.mark.parametrize("h_over_dx", [1.5, 2.0, 2.5])
 def test_p_wave_speed_across_the_validated_support_range(h_over_dx):
-    """n = 121 in 2D: -0.13 / -0.48 / -0.71% at h/dx 1.5 / 2.0 / 2.5 (measured)."""
+    """n = 121 in 2D: -0.09 / -0.14 / -0.24% at h/dx 1.5 / 2.0 / 2.5 (measured; the lattice
+    factor gave -0.13 / -0.48 / -0.71%)."""
     err = abs(measured_speed(2, 121, h_over_dx=h_over_dx) / C - 1.0)
     assert err <= 0.01, err
