@@ -12,7 +12,7 @@ inputs:
   expansion: ../../runs/expansion/expansion_dense
 density: {tail_fraction: 0.5}          # the last half of cycle 2: the density trend is flat there (README)
 tensile:
-  window: {lower: 0.0, upper: 0.04, trim_start: 0.0, trim_end: 0.0}    # the whole 0-4 % run (paper: 0-5 %)
+  window: {lower: 0.0, upper: 0.03, trim_start: 0.0, trim_end: 0.0}    # the whole 0-3 % run (paper: 0-5 %)
   min_points: 6
 bulk:
   window: {lower: 0.0, upper: 0.025, trim_start: 0.05, trim_end: 0.05}
