@@ -351,9 +351,9 @@ class Numerics(StrictModel):
                                "paper's plain sums, gradient_correction false, stay as printed): 'lattice' (default): one "
                                "global factor, the moment of a full neighbourhood (right in the interior, soft at free "
                                "faces: a 3D bar's P-wave front -2.9% at 41 particles); 'particle': each particle's own "
-                               "M_i^-1 (right stiffness at free faces: the front within 1% in 1D/2D/3D; but beside a "
-                               "held face that carries a normal stress it leaves an odd-even stress pattern, a clamped "
-                               "strip -3.7%: docs/tmc-sph.md); 'none': the plain sum (+2.6% in 2D, +0.8% in 1D at h/dx "
+                               "M_i^-1 (right stiffness at free faces: the front within 1% in 1D/2D/3D; next to a "
+                               "held face less accurate than 'lattice', a clamped strip -0.85% against -0.04%: "
+                               "docs/tmc-sph.md); 'none': the plain sum (+2.6% in 2D, +0.8% in 1D at h/dx "
                                "1.8). true/false are read as 'lattice'/'none' (the earlier boolean key)")
 
     @field_validator("momentum_correction", mode="before")

@@ -66,16 +66,23 @@ def sym3_inverse(m00, m01, m02, m11, m12, m22, fallback):
 
 
 @njit(cache=True, inline="always")
-def gradient_correction_inverse(x, rho, mass, mech, nbr, width, i, h, dim, kfac, inv_h, fallback):
+def gradient_correction_inverse(x, rho, mass, mech, held, nbr, width, i, h, dim, kfac, inv_h, fallback):
     """B_i = M_i^-1 with M_i = sum_j V_j x_ij (x) x_ij (-W'/r) over the mechanical neighbours
     (the matrix of the corrected velocity gradient; ``width`` slots of ``nbr[i]`` are read, a
-    slot holding i itself adds 0); unused dimensions get 1 on the diagonal."""
+    slot holding i itself adds 0); unused dimensions get 1 on the diagonal. ``fallback`` I when
+    M is singular, or when i or a neighbour within h has a prescribed velocity component
+    (``held``): next to a held face B must not change from particle to particle (see
+    ``corrected_stress_over_rho2``)."""
+    if held[i, 0] or held[i, 1] or held[i, 2]:
+        return fallback, 0.0, 0.0, fallback, 0.0, fallback
     m00 = 0.0; m01 = 0.0; m02 = 0.0; m11 = 0.0; m12 = 0.0; m22 = 0.0
     xi0 = x[i, 0]; xi1 = x[i, 1]; xi2 = x[i, 2]
     for k in range(width):
         j = nbr[i, k]
         if not mech[j]:
             continue
+        if held[j, 0] or held[j, 1] or held[j, 2]:
+            return fallback, 0.0, 0.0, fallback, 0.0, fallback
         xij0 = xi0 - x[j, 0]
         xij1 = xi1 - x[j, 1]
         xij2 = xi2 - x[j, 2]
@@ -98,10 +105,11 @@ def corrected_stress_over_rho2(x, rho, mass, sigma, mech, nbr, cnt, h, dim, part
     particles get their own, larger B: right stiffness at free faces, edges and corners);
     False: B = gnorm I (the lattice normalisation of a full neighbourhood; gnorm = 1: the
     paper's plain sum). Particles with a prescribed velocity component (``held`` (N, 3) bool)
-    keep gnorm I: they act as the wall, and their truncated B would put a spurious force
-    sigma.n sum_j V_j (B_j - B_i) grad W on their free neighbours wherever the held face
-    carries a normal stress (a clamped strip: -3.7 % in sigma_xx). Not symmetric in general.
-    Thermal-only rows: 0."""
+    and their neighbours keep gnorm I: where B changes from particle to particle the sum has a
+    term sigma sum_j V_j (B_j - B_i) grad W that does not vanish for a uniform stress whose
+    normal component on the face is not zero. At a free face that component is zero; at a held
+    face it is the reaction (a clamped strip with B on every particle: -3.7 % in sigma_xx).
+    Not symmetric in general. Thermal-only rows: 0."""
     n = x.shape[0]
     kfac = 12.0 * lucy_alpha(h, dim) / (h * h)
     inv_h = 1.0 / h
@@ -111,9 +119,9 @@ def corrected_stress_over_rho2(x, rho, mass, sigma, mech, nbr, cnt, h, dim, part
                 for b in range(3):
                     A[i, a, b] = 0.0
             continue
-        if particle and not (held[i, 0] or held[i, 1] or held[i, 2]):
-            b00, b01, b02, b11, b12, b22 = gradient_correction_inverse(x, rho, mass, mech, nbr, cnt[i], i, h, dim,
-                                                                       kfac, inv_h, gnorm)
+        if particle:
+            b00, b01, b02, b11, b12, b22 = gradient_correction_inverse(x, rho, mass, mech, held, nbr, cnt[i], i, h,
+                                                                       dim, kfac, inv_h, gnorm)
         else:
             b00 = gnorm; b01 = 0.0; b02 = 0.0; b11 = gnorm; b12 = 0.0; b22 = gnorm
         ri2 = 1.0 / (rho[i] * rho[i])

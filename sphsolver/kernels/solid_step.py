@@ -74,9 +74,9 @@ def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s
             iso = 0.0
             c = 0.0
             m = 0.0
-        if particle and not (held[i, 0] or held[i, 1] or held[i, 2]):
-            b00, b01, b02, b11, b12, b22 = gradient_correction_inverse(x, rho, mass, mech, nbr, width, i, h, dim,
-                                                                       kfac, inv_h, gnorm)
+        if particle:
+            b00, b01, b02, b11, b12, b22 = gradient_correction_inverse(x, rho, mass, mech, held, nbr, width, i, h,
+                                                                       dim, kfac, inv_h, gnorm)
         else:
             b00 = gnorm; b01 = 0.0; b02 = 0.0; b11 = gnorm; b12 = 0.0; b22 = gnorm
         s00 = (S[i, 0, 0] - iso) * ri2
