@@ -5,12 +5,13 @@ lateral coupling), pushed at one end: the compression front travels at c = sqrt(
 (with nu = 0 the plane wave leaves the free lateral faces traction-free: no dispersion in
 the exact solution). The plain SPH momentum sum carries the kernel's lattice moment (1.053 in
 2D, 1.016 in 1D at h/dx 1.8), i.e. c +2.6% / +0.8%, the same at every resolution. One global
-lattice factor removes it in the interior but leaves the particles near the free lateral faces
+lattice factor (``momentum_correction: lattice``, the default) removes it in the interior but leaves the particles near the free lateral faces
 soft (their truncated neighbourhoods have a smaller moment): the front then lags by a fraction
 that shrinks with the share of near-face particles, first order in dx/width (2D n = 81: -1.0,
 -0.7, -0.15% at widths 0.25, 0.5, 1.0; 3D width 0.25: -5.5, -2.9, -2.0% at n = 21/41/61). The
-default corrects each particle's stress with its own M_i^-1 (``momentum_correction:
-particle``), which is exact for linear stress fields at the faces too.
+option ``momentum_correction: particle`` corrects each particle's stress with its own M_i^-1,
+which gives the faces their stiffness back; the convergence tests below use it (the default's
+3D numbers are in test_a_lattice_factor_leaves_the_free_faces_soft and docs/tmc-sph.md).
 """
 import math
 
@@ -79,7 +80,7 @@ def measured_speed(dim, n, h_over_dx=1.8, correction="particle"):
 
 @pytest.mark.parametrize("dim", [1, 2, 3])
 def test_p_wave_speed_converges_to_analytical(dim):
-    """Measured with the particle correction (default): 1D -0.36, -0.13, -0.05% at n =
+    """Measured with the particle correction (``measured_speed``'s default): 1D -0.36, -0.13, -0.05% at n =
     41/81/161 (plain sums: +0.4, +0.7, +0.75%, toward the +0.8% bias); 2D -0.59, -0.23% at
     n = 41/81 (lattice factor: -1.6, -0.7%); 3D -0.95, -0.36% at n = 21/41 (lattice factor:
     -5.5, -2.9%). 1% is the floor of the acceptance; the first-order measurement of the front
