@@ -78,15 +78,16 @@ def measured_speed(dim, n, h_over_dx=1.8, correction="particle"):
     return float(slope)
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3])
-def test_p_wave_speed_converges_to_analytical(dim):
-    """Measured with the particle correction (``measured_speed``'s default): 1D -0.36, -0.13, -0.05% at n =
-    41/81/161 (plain sums: +0.4, +0.7, +0.75%, toward the +0.8% bias); 2D -0.59, -0.23% at
-    n = 41/81 (lattice factor: -1.6, -0.7%); 3D -0.95, -0.36% at n = 21/41 (lattice factor:
-    -5.5, -2.9%). 1% is the floor of the acceptance; the first-order measurement of the front
-    (a V/2 crossing interpolated between particles) is itself ~0.1-0.5% at these sizes."""
+@pytest.mark.parametrize("dim,correction", [(1, "lattice"), (2, "lattice"), (2, "particle"), (3, "particle")])
+def test_p_wave_speed_converges_to_analytical(dim, correction):
+    """Measured: 1D -0.36, -0.13, -0.05% at n = 41/81/161 (both corrections: no lateral faces;
+    plain sums +0.4, +0.7, +0.75%, toward the +0.8% bias); 2D -1.6, -0.7% (lattice, the default)
+    and -0.59, -0.23% (particle) at n = 41/81; 3D -0.95, -0.36% at n = 21/41 with the particle
+    correction (the lattice factor: -5.5, -2.9%, the next test). 1% is the floor of the
+    acceptance; the front's measurement (a V/2 crossing interpolated between particles) is
+    itself first order, ~0.1-0.5% at these sizes."""
     ns = {1: (41, 81, 161), 2: (41, 81), 3: (21, 41)}[dim]
-    errs = [abs(measured_speed(dim, n) / C - 1.0) for n in ns]
+    errs = [abs(measured_speed(dim, n, correction=correction) / C - 1.0) for n in ns]
     assert errs[-1] <= 0.01, errs
     assert all(b < a for a, b in zip(errs, errs[1:])), errs      # converging
 
@@ -105,9 +106,10 @@ def test_a_lattice_factor_leaves_the_free_faces_soft():
     assert -0.08 < err < -0.03, err
 
 
+@pytest.mark.parametrize("correction", ["lattice", "particle"])
 @pytest.mark.parametrize("h_over_dx", [1.5, 2.0, 2.5])
-def test_p_wave_speed_across_the_validated_support_range(h_over_dx):
-    """n = 121 in 2D: -0.09 / -0.14 / -0.24% at h/dx 1.5 / 2.0 / 2.5 (measured; the lattice
-    factor gave -0.13 / -0.48 / -0.71%)."""
-    err = abs(measured_speed(2, 121, h_over_dx=h_over_dx) / C - 1.0)
+def test_p_wave_speed_across_the_validated_support_range(h_over_dx, correction):
+    """n = 121 in 2D: lattice -0.13 / -0.48 / -0.71%, particle -0.09 / -0.14 / -0.24% at h/dx
+    1.5 / 2.0 / 2.5 (measured)."""
+    err = abs(measured_speed(2, 121, h_over_dx=h_over_dx, correction=correction) / C - 1.0)
     assert err <= 0.01, err
