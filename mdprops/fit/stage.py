@@ -359,8 +359,9 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
                            "blocks_used": res.get("kappa_blocks_used"),
                            "slab_temperature_difference": res.get("slab_temperature_difference_K"),
                            "npt": (res.get("npt") or {}).get("enabled"),
-                           # not a steady state when the per-block kappa still trends (the mean is then an upper bound)
-                           "steady_state": (res.get("kappa_block_trend") or {}).get("steady_state")}
+                           # a per-block kappa that still trends is a transient (the mean is then an upper bound)
+                           "block_trend_significant": (res.get("kappa_block_trend") or {}).get("significant"),
+                           "blocks_start_over_tau": (res.get("profile_relaxation") or {}).get("blocks_start_over_tau")}
     # expansion -------------------------------------------------------------
     ex = ins["expansion"]
     e = cfg.expansion
@@ -433,7 +434,9 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
                                  == "kappa_sem_W_mK" else "spread of the per-block kappa")
                               + f"; NPT before the exchange: {r['conductivity']['npt']})",
                               blocks_used=r["conductivity"]["blocks_used"],
-                              slab_temperature_difference=r["conductivity"]["slab_temperature_difference"]),
+                              slab_temperature_difference=r["conductivity"]["slab_temperature_difference"],
+                              block_trend_significant=r["conductivity"]["block_trend_significant"],
+                              blocks_start_over_tau=r["conductivity"]["blocks_start_over_tau"]),
         "youngs_modulus": _prop("youngs_modulus", t["E0"], t["E0_unc"],
                                 ("E0 = b of the quadratic fit of the seed-averaged sigma_xx(eps) (eps -> 0 modulus) "
                                  "of the uniaxial-stress run (y, z barostatted): Young's modulus"

@@ -203,6 +203,13 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
     # means the gradient is still building and the mean is an upper bound
     t_blocks = (tsteps[first:] - tsteps[0] + cfg.block_steps) * cfg.timestep_s
     trend = analysis.block_trend(kap, t_blocks)
+    # self-consistency of the run length: the profile's slowest mode relaxes in
+    # tau = (Lz / 2 pi)^2 / D, D = kappa / (rho c) with the classical heat capacity of the MD
+    # itself (3 kB per atom, Dulong-Petit); the blocks used should start well after tau
+    volume = area * lz * ANGSTROM
+    rho_c = 3.0 * state.n_atoms * 1.380649e-23 / volume
+    tau = (lz * ANGSTROM / (2.0 * np.pi)) ** 2 * rho_c / k_mean if k_mean > 0 else float("nan")
+    t_first = float(t_blocks[0] - cfg.block_steps * cfg.timestep_s) if len(t_blocks) else float("nan")
     dt_mean, dt_std, dt_sem, _ = analysis.block_mean_error(dts)
     # the same Eq. from the time-averaged profile and the whole exchanged energy (ratio of means)
     g_all, g_half_diff = analysis.mp_gradient(zc, mean_prof, lz * ANGSTROM, cfg.exclude_bins)
@@ -245,10 +252,17 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
                "kappa_block_trend": {"slope_W_mK_per_s": trend["slope_per_s"],
                                      "slope_se_W_mK_per_s": trend["slope_se_per_s"],
                                      "drift_W_mK": trend["drift"], "significant": trend["significant"],
-                                     "steady_state": None if trend["significant"] is None else not trend["significant"],
                                      "meaning": "least-squares trend of the per-block kappa against time; "
-                                                "significant (> 2 standard errors): not yet a steady state, "
-                                                "the mean is then an upper bound of kappa"},
+                                                "significant (> 2 standard errors): the blocks are not yet "
+                                                "samples of a steady state and the mean is an upper bound of "
+                                                "kappa; not significant is weak evidence with few blocks"},
+               "profile_relaxation": {"tau_s": tau, "classical_heat_capacity_J_m3K": rho_c,
+                                      "blocks_start_s": t_first, "blocks_start_over_tau": t_first / tau if tau else None,
+                                      "exchange_time_s": cfg.production_steps * cfg.timestep_s,
+                                      "meaning": "tau = (Lz/2pi)^2 rho c / kappa: relaxation time of the profile's "
+                                                 "slowest mode with the measured kappa and the MD's classical heat "
+                                                 "capacity (3 kB per atom); the blocks used start at blocks_start_s "
+                                                 "after the exchange began"},
                "heat_flux_W_m2": flux, "temperature_gradient_K_per_m": g_mean,
                "slab_temperature_difference_K": dt_mean, "slab_temperature_difference_sem_K": dt_sem,
                "slab_temperature_difference_std_K": dt_std,
