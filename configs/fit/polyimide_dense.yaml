@@ -13,6 +13,7 @@ inputs:
 density: {tail_fraction: 0.5}          # the last half of cycle 2: the density trend is flat there (README)
 tensile:
   window: {lower: 0.0, upper: 0.03, trim_start: 0.0, trim_end: 0.0}    # the whole 0-3 % run (paper: 0-5 %)
+  degree: 1        # a line: the stress noise (0.45 GPa per row) dominates, and the quadratic's b has ~4x the error
   min_points: 6
 bulk:
   window: {lower: 0.0, upper: 0.025, trim_start: 0.05, trim_end: 0.05}
@@ -22,7 +23,12 @@ expansion:
   temperature: temperature
   reference_temperature: 300.0
   alpha_temperature: 389.0
+  degree: 1        # one alpha over 300-400 K: 4 noisy points (0.25 ps averages) do not resolve a curvature
   min_points: 4
 specific_heat: {value: 1090.0, uncertainty: null, source: "paper, Sec. 5 (1090 J/kgK); not computed by MD"}
 reference_card: ../materials/polyimide_paper.json
+# the one-session runs do not resolve every modulus (docs/results/md/README.md: E +- ~2.4 GPa,
+# K +- ~4 GPa; the tensile run's lateral box still follows its barostat, a contraction of 0.8 at
+# 2 % strain): a property whose fit is unphysical is left out and named in the card's flags
+omit_unphysical: [youngs_modulus, bulk_modulus, poisson_ratio, thermal_expansion]
 plots: true

@@ -41,6 +41,10 @@ class DensityFit(StrictModel):
 
 class TensileFit(StrictModel):
     window: Window = Field(default_factory=Window, description="strain window of the sigma(eps) fits")
+    degree: Literal[1, 2] = Field(2, description="polynomial of sigma_xx(eps): 2 (paper: sigma = a eps^2 + b eps + c, "
+                                                 "E0 = b) or 1 (a straight line, a = 0: at eps -> 0 the quadratic's b "
+                                                 "has ~4x the standard error of a line's slope, which matters when the "
+                                                 "stress noise dominates, as in short small-box runs)")
     min_points: int = Field(6, ge=4, description="fewest points in the window for a fit")
 
 
@@ -62,7 +66,9 @@ class ExpansionFit(StrictModel):
         PAPER_ALPHA_TEMPERATURE, description="T [K] at which the single alpha of the card is quoted "
                                              "(389 K reproduces the paper's 4.723e-5 /K from its L(T))")
     window: Window = Field(default_factory=Window, description="temperature window of the L(T) fits")
-    min_points: int = Field(4, ge=4, description="fewest points in the window for the quadratic fit")
+    degree: Literal[1, 2] = Field(2, description="polynomial of L(T): 2 (paper; alpha(T) linear in T) or 1 (a "
+                                                 "straight line: one alpha for the range, for few and noisy points)")
+    min_points: int = Field(4, ge=4, description="fewest points in the window for the L(T) fit")
 
 
 class SpecificHeat(StrictModel):
@@ -85,6 +91,11 @@ class FitConfig(StrictModel):
         None, description="a card to compare with (e.g. ../materials/polyimide_paper.json): the card's "
                           "'comparison' gives each property's difference from it, relative and in units of "
                           "the MD uncertainty; none: no comparison")
+    omit_unphysical: list[Literal["youngs_modulus", "bulk_modulus", "poisson_ratio", "thermal_expansion"]] = Field(
+        default_factory=list,
+        description="properties left out of the card, and named with their fitted value in its flags, when their "
+                    "fit is unphysical (E or K <= 0, nu outside (-1, 0.5), alpha < 0) instead of failing the fit: "
+                    "for runs too short to resolve them (smoke inputs always do this); empty: such a fit is an error")
     allow_mixed_provenance: bool = Field(
         False, description="accept MD inputs that do not all descend from the equilibrate input's final.data "
                            "(sha256 recorded in each stage's summary inputs); the card is then flagged "

@@ -102,6 +102,19 @@ def polyfit(x, y, degree: int, *, min_points: int | None = None, what: str = "fi
     return PolyFit(degree, M @ coef_t, M @ cov_t @ M.T, x, y, resid)
 
 
+def as_quadratic(fit: PolyFit) -> PolyFit:
+    """A degree-1 fit b x + c written as a quadratic with a = 0 (coefficients a, b, c and their
+    covariance, a's row and column zero), so the quadratic readers (E0 = b, alpha(T), the card's
+    a/b/c) take either; ``degree`` still says what was fitted. A quadratic is returned as is."""
+    if fit.degree == 2:
+        return fit
+    if fit.degree != 1:
+        raise ValueError(f"as_quadratic: degree {fit.degree}")
+    cov = np.zeros((3, 3))
+    cov[1:, 1:] = fit.cov
+    return PolyFit(1, np.concatenate([[0.0], fit.coef]), cov, fit.x, fit.y, fit.residuals)
+
+
 def window_mask(x, lower: float | None = None, upper: float | None = None,
                 trim_start: float = 0.0, trim_end: float = 0.0) -> np.ndarray:
     """Points with ``lower <= x <= upper`` (either bound optional), then the first

@@ -266,15 +266,19 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
     te = ins["tensile"]
     tw, tmin = cfg.tensile.window, cfg.tensile.min_points
     eps, sig = te.data["average/strain"], te.data["average/stress_xx"]
-    q, qmask = _fit(eps, sig, 2, tw, tmin, f"{te.data_path}: average sigma_xx(eps) quadratic fit", "tensile")
+    tdeg = cfg.tensile.degree
+    what = "quadratic" if tdeg == 2 else "linear"
+    q, qmask = _fit(eps, sig, tdeg, tw, tmin, f"{te.data_path}: average sigma_xx(eps) {what} fit", "tensile")
+    q = F.as_quadratic(q)
     lin, _ = _fit(eps, sig, 1, tw, tmin, f"{te.data_path}: average sigma_xx(eps) linear fit", "tensile")
     seeds = _seed_series(te, "strain", "stress_xx")
-    seed_fits = [_fit(x, y, 2, tw, tmin, f"{te.data_path}: seeds/{n} sigma_xx(eps) quadratic fit", "tensile")[0]
-                 for n, x, y in seeds]
+    seed_fits = [F.as_quadratic(_fit(x, y, tdeg, tw, tmin, f"{te.data_path}: seeds/{n} sigma_xx(eps) {what} fit",
+                                     "tensile")[0]) for n, x, y in seeds]
     spread = F.seed_spread(seed_fits)
     unc = F.combined_uncertainty(q.stderr, spread, len(seed_fits))
     E0, sE0 = float(q.coef[1]), float(unc[1])
-    if E0 <= 0 and smoke:
+    may_omit = set(cfg.omit_unphysical)
+    if E0 <= 0 and (smoke or "youngs_modulus" in may_omit):
         omitted["youngs_modulus"] = E0
     elif E0 <= 0:
         raise FitError(f"{te.data_path}: the fitted modulus E0 = b = {E0:.4g} Pa is not positive "
@@ -292,7 +296,7 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
     bspread = F.seed_spread(bseed_fits)
     bunc = F.combined_uncertainty(bf.stderr, bspread, len(bseed_fits))
     K, sK = float(bf.coef[0]), float(bunc[0])
-    if K <= 0 and smoke:
+    if K <= 0 and (smoke or "bulk_modulus" in may_omit):
         omitted["bulk_modulus"] = K
     elif K <= 0:
         raise FitError(f"{bu.data_path}: the fitted bulk modulus K = {K:.4g} Pa is not positive "
@@ -332,7 +336,7 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
             consistency.update({
                 "relation": "uniaxial strain: the slope is C11 = K + 4G/3, not E (paper's protocol)",
                 "C11": E0, "isotropic_from_C11_and_K": F.isotropic_from_c11_and_bulk(E0, K, sE0, sK)})
-    if not (-1.0 < nu < 0.5) and (smoke or omitted):
+    if not (-1.0 < nu < 0.5) and (smoke or omitted or "poisson_ratio" in may_omit):
         omitted["poisson_ratio"] = nu
     elif not (-1.0 < nu < 0.5):
         raise FitError(f"E0 = {E0:.4g} Pa and K = {K:.4g} Pa: Poisson ratio {nu_what} = {nu:.4g} "
@@ -376,7 +380,9 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
             raise ArtefactError(f"{ex.data_path}: no reference_temperature (attribute of /series or "
                                 f"results.reference_temperature_K); set expansion.reference_temperature")
         T0 = float(np.asarray(T0).ravel()[0])
-    lq, lmask = _fit(T, L, 2, e.window, e.min_points, f"{ex.data_path}: L(T) quadratic fit", "expansion")
+    lq, lmask = _fit(T, L, e.degree, e.window, e.min_points,
+                     f"{ex.data_path}: L(T) {'quadratic' if e.degree == 2 else 'linear'} fit", "expansion")
+    lq = F.as_quadratic(lq)
     ll, _ = _fit(T, L, 1, e.window, e.min_points, f"{ex.data_path}: L(T) linear fit", "expansion")
     if abs(e.alpha_temperature - T0) < 1e-9:
         raise FitError(f"expansion.alpha_temperature = {e.alpha_temperature} K equals T0: alpha needs T != T0")
@@ -422,6 +428,8 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
     if x["alpha"] < 0:
         flags.append("negative_thermal_expansion")
     sh = cfg.specific_heat
+    tfit = "quadratic" if cfg.tensile.degree == 2 else "linear (a = 0)"
+    lfit = "quadratic" if cfg.expansion.degree == 2 else "linear (a = 0)"
     props = {
         "density": _prop("density", r["density"]["value"], r["density"]["std"],
                          f"mean +- std of the equilibrate density over the last {cfg.density.tail_fraction:g} "
@@ -438,10 +446,10 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
                               block_trend_significant=r["conductivity"]["block_trend_significant"],
                               blocks_start_over_tau=r["conductivity"]["blocks_start_over_tau"]),
         "youngs_modulus": _prop("youngs_modulus", t["E0"], t["E0_unc"],
-                                ("E0 = b of the quadratic fit of the seed-averaged sigma_xx(eps) (eps -> 0 modulus) "
+                                (f"E0 = b of the {tfit} fit of the seed-averaged sigma_xx(eps) (eps -> 0 modulus) "
                                  "of the uniaxial-stress run (y, z barostatted): Young's modulus"
                                  if t["mode"] == "uniaxial_stress" else
-                                 "C11-derived: E0 = b of the quadratic fit of the seed-averaged sigma_xx(eps) of the "
+                                 f"C11-derived: E0 = b of the {tfit} fit of the seed-averaged sigma_xx(eps) of the "
                                  "paper's uniaxial-strain run (y, z held): the constrained modulus C11, taken as E as "
                                  "in the paper (see elastic_consistency for the isotropic E from C11 and K)"),
                                 tensile_mode=t["mode"],
@@ -458,16 +466,17 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
                                 if t["mode"] == "uniaxial_stress" else
                                 "(3K - E0)/(6K) with the C11-derived E0 (paper), errors propagated")),
         "thermal_expansion": _prop("thermal_expansion", x["alpha"], x["alpha_unc"],
-                                   f"alpha(T) = (L(T) - L(T0))/(L(T0)(T - T0)) of the quadratic L(T) fit at "
+                                   f"alpha(T) = (L(T) - L(T0))/(L(T0)(T - T0)) of the {lfit} L(T) fit at "
                                    f"T = {x['T_alpha']:g} K, T0 = {x['T0']:g} K",
                                    temperature=x["T_alpha"], reference_temperature=x["T0"]),
     }
+    why = "at smoke scale" if smoke else "(not resolved by these runs: fit.omit_unphysical)"
     for key, val in r.get("omitted", {}).items():
         props.pop(key, None)
-        flags.append(f"omitted_{key}: fitted {val:.4g} is unphysical at smoke scale")
-    if "thermal_expansion" in props and x["alpha"] < 0 and smoke:
+        flags.append(f"omitted_{key}: fitted {val:.4g} is unphysical {why}")
+    if "thermal_expansion" in props and x["alpha"] < 0 and (smoke or "thermal_expansion" in cfg.omit_unphysical):
         props.pop("thermal_expansion")
-        flags.append(f"omitted_thermal_expansion: fitted {x['alpha']:.4g} 1/K is unphysical at smoke scale")
+        flags.append(f"omitted_thermal_expansion: fitted {x['alpha']:.4g} 1/K is unphysical {why}")
     sunc = t["uncertainty"]
     lq = x["fit"]
     doc = {

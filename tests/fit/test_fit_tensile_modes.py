@@ -110,3 +110,51 @@ def test_uniaxial_stress_card_and_data_through_the_cli(tmp_path):
     s = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert s["results"]["tensile_mode"] == "uniaxial_stress"
     assert s["results"]["elastic_consistency"]["relation"] == "E = 3K(1 - 2 nu)"
+
+
+def _card_with(tmp_path, syn, **top):
+    _, cfg_path = make_inputs(tmp_path, syn, **top)
+    cfg, _ = load_config(cfg_path, FitConfig)
+    ins = read_inputs(cfg, str(cfg_path))
+    r = compute(cfg, ins)
+    return build_card(cfg, ins, r, str(cfg_path)), r
+
+
+def test_linear_tensile_fit_has_the_smaller_error_of_a_line(tmp_path):
+    """degree 1 over a window where the curve is a line: E from the slope, with the standard
+    error of a line's slope (the quadratic's b at eps -> 0 has ~4x that on a 0-D window)."""
+    syn = Synthetic(seed=21, tensile_mode="uniaxial_stress", smoke=False, stress_coef=(0.0, 4.0e9, 0.0),
+                    stress_noise=200e6)
+    card2, _ = _card_with(tmp_path / "q", syn)
+    card1, r1 = _card_with(tmp_path / "l", syn, tensile={"degree": 1})
+    e1, e2 = card1["properties"]["youngs_modulus"], card2["properties"]["youngs_modulus"]
+    eps = np.linspace(0.0, syn.max_strain, syn.tensile_points)
+    se_line = ols_stderr(eps, 1, syn.stress_noise / np.sqrt(syn.n_seeds))[0]
+    assert abs(e1["value"] - 4.0e9) < K_SIGMA * se_line
+    assert card1["stress_strain"]["a"] == 0.0 and "linear" in e1["method"]
+    assert 3.0 < e2["uncertainty"] / e1["uncertainty"] < 5.0      # quadratic b: ~4x a line's slope
+
+
+def test_unphysical_nu_is_omitted_only_when_the_config_allows_it(tmp_path):
+    """A lateral contraction of 0.8 (nu outside (-1, 0.5), e.g. a barostat transient in a short
+    run) fails the fit, unless fit.omit_unphysical names poisson_ratio: then the card leaves nu
+    out and says so in its flags with the fitted value."""
+    from mdprops.fit.stage import FitError
+
+    syn = Synthetic(seed=22, tensile_mode="uniaxial_stress", smoke=False, poisson=0.8)
+    with pytest.raises(FitError, match="outside"):
+        _card_with(tmp_path / "a", syn)
+    card, _ = _card_with(tmp_path / "b", syn, omit_unphysical=["poisson_ratio"])
+    assert "poisson_ratio" not in card["properties"]
+    flag = [f for f in card["flags"] if f.startswith("omitted_poisson_ratio")]
+    assert flag and "0.8" in flag[0] and "not resolved" in flag[0]
+    assert "youngs_modulus" in card["properties"] and "bulk_modulus" in card["properties"]
+
+
+def test_linear_expansion_fit_gives_one_alpha(tmp_path):
+    syn = Synthetic(seed=23, smoke=False, length_coef=(0.0, 2.5e-3 * 1e-10, 131.8 * 1e-10))
+    card, r = _card_with(tmp_path, syn, expansion={"degree": 1})
+    a = card["properties"]["thermal_expansion"]
+    L0 = 2.5e-3 * 1e-10 * 300.0 + 131.8 * 1e-10
+    assert a["value"] == pytest.approx(2.5e-3 * 1e-10 / L0, rel=0.02) and "linear" in a["method"]
+    assert card["thermal_expansion_fit"]["a"] == 0.0
