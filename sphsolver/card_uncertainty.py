@@ -74,10 +74,13 @@ class CardUncertaintyConfig(StrictModel):
 
 
 # ------------------------------------------------------------------ numerics (no I/O)
-def bulk_modulus_of(props: dict) -> float:
-    """K [Pa] of a card's properties: its bulk_modulus, else E / (3 (1 - 2 nu))."""
+def bulk_modulus_of(props: dict) -> float | None:
+    """K [Pa] of a card's properties: its bulk_modulus, else E / (3 (1 - 2 nu)); None when the
+    card has neither (e.g. an MD card whose moduli were not resolved: fit.omit_unphysical)."""
     if props.get("bulk_modulus") is not None:
         return float(props["bulk_modulus"])
+    if props.get("youngs_modulus") is None or props.get("poisson_ratio") is None:
+        return None
     return float(props["youngs_modulus"]) / (3.0 * (1.0 - 2.0 * float(props["poisson_ratio"])))
 
 
@@ -102,9 +105,11 @@ def headline_stresses(t_int, t_hot: float, T0: float, layer_props: dict, other_p
     """The constrained thermal stresses [Pa] at the hot end and on both sides of the interface,
     over the report times (``t_int``: the interface temperatures)."""
     t_int = np.asarray(t_int, dtype=float)
-    K, a = layer_props["bulk_modulus"], layer_props["thermal_expansion"]
-    out = {"stress_hot_end_Pa": np.full(t_int.shape, float(constrained_thermal_stress(K, a, t_hot, T0))),
-           "stress_interface_layer_Pa": constrained_thermal_stress(K, a, t_int, T0)}
+    K, a = layer_props.get("bulk_modulus"), layer_props.get("thermal_expansion")
+    out = {}
+    if K is not None and a is not None:     # a card without them has no stress rows for its layer
+        out = {"stress_hot_end_Pa": np.full(t_int.shape, float(constrained_thermal_stress(K, a, t_hot, T0))),
+               "stress_interface_layer_Pa": constrained_thermal_stress(K, a, t_int, T0)}
     if other_props is not None:
         out["stress_interface_other_Pa"] = constrained_thermal_stress(other_props["bulk_modulus"],
                                                                       other_props["thermal_expansion"], t_int, T0)
@@ -200,9 +205,10 @@ def propagate_card(bar: _Bar, props: dict, unc: dict, cfg: CardUncertaintyConfig
     names = list(centre)
     linear = {}
     held = []
+    no_stress = "stress_hot_end_Pa" not in centre     # the card lacks K or alpha: no layer stress rows
     for k in cfg.properties:
         u = unc.get(k)
-        if u is None or u == 0.0:
+        if u is None or u == 0.0 or (no_stress and k in ELASTIC):
             held.append(k)
             continue
         if props[k] - u <= 0:
@@ -219,7 +225,7 @@ def propagate_card(bar: _Bar, props: dict, unc: dict, cfg: CardUncertaintyConfig
     u_lin = {n: np.sqrt(sum(np.asarray(linear[k]["contribution"][n]) ** 2 for k in linear)).tolist()
              if linear else [0.0] * len(times) for n in names}
     result = {"values": {k: props[k] for k in cfg.properties}, "uncertainties": {k: unc.get(k) for k in cfg.properties},
-              "held": held, "centre": {n: centre[n].tolist() for n in names}, "linear": linear,
+              "held": held, "layer_stresses": None if no_stress else True, "centre": {n: centre[n].tolist() for n in names}, "linear": linear,
               "linear_uncertainty": u_lin}
     sampled = [k for k in cfg.properties if k not in held]
     if cfg.samples > 0 and sampled:
@@ -295,6 +301,9 @@ def table_markdown(summary: dict) -> str:
         held = ", ".join(res["held"]) or "none"
         lines.append(f"Sampled: {', '.join(k for k in res['values'] if k not in res['held']) or 'none'}; "
                      f"held (no uncertainty in the card): {held}.\n")
+        if res.get("layer_stresses") is None:
+            lines.append("The card has no bulk modulus or thermal expansion (not resolved by its MD runs): no "
+                         "stress rows for its layer; K and alpha are not sampled.\n")
         lines.append("| quantity | " + " | ".join(f"t = {t:g} s" for t in summary["times"]) + " |")
         lines.append("|---|" + "---|" * len(summary["times"]))
         for n in names:

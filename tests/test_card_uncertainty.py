@@ -134,3 +134,19 @@ def test_bad_report_configs_are_refused_with_the_key(tmp_path, change, key):
     cfg = {"fdm": str(_bar(tmp_path, nodes=201, dt=0.05)), "cards": [{"label": "paper", "card": str(PAPER)}]}
     r, _ = _run(tmp_path, dict(copy.deepcopy(cfg), **change), expect=2)
     assert f"key '{key}'" in r.stderr, r.stderr
+
+
+def test_a_card_without_moduli_has_no_layer_stress_rows():
+    """An MD card whose K, E and nu were not resolved (fit.omit_unphysical): K is None, the
+    layer's stress rows are left out (not computed from a made-up K), the other side's stay."""
+    import numpy as np
+
+    from sphsolver.card_uncertainty import bulk_modulus_of, headline_stresses
+
+    assert bulk_modulus_of({"youngs_modulus": None, "poisson_ratio": None, "bulk_modulus": None}) is None
+    assert bulk_modulus_of({"youngs_modulus": 6.0e9, "poisson_ratio": 0.25}) == 4.0e9
+    t_int = np.array([404.0, 403.9])
+    out = headline_stresses(t_int, 500.0, 404.0, {"bulk_modulus": None, "thermal_expansion": 3e-6},
+                            {"bulk_modulus": 70e9, "thermal_expansion": 23.5e-6})
+    assert set(out) == {"stress_interface_other_Pa"}
+    np.testing.assert_allclose(out["stress_interface_other_Pa"], -3 * 70e9 * 23.5e-6 * (t_int - 404.0))

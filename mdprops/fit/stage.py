@@ -6,6 +6,7 @@ written, so a bad input stops the stage with one message and an untouched output
 from __future__ import annotations
 
 import datetime as _dt
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -143,9 +144,34 @@ def read_stage(stage: str, path: Path, config_path: str | None) -> StageInput:
     return inp
 
 
+def _read_trace_json(inp: StageInput) -> None:
+    """The density trace of a committed equilibrate artefact whose data.h5 was not committed
+    (docs/results/md: the HDF5 file holds the trajectories and stays on the machine that ran it):
+    its ``trace.json`` export (time [s], density [kg/m^3]). Marks ``inp.attrs['trace_source']``."""
+    path = inp.summary_path.parent / "trace.json"
+    try:
+        doc = json.loads(path.read_text())
+        units = doc.get("units", {})
+        if units.get("time") != "s" or units.get("density") != "kg/m^3":
+            raise ArtefactError(f"{path}: units {units!r}: expected time 's' and density 'kg/m^3'")
+        t = np.asarray(doc["time"], dtype=float)
+        rho = np.asarray(doc["density"], dtype=float)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ArtefactError(f"{path}: not a readable trace export ({type(exc).__name__}: {exc})") from None
+    if t.shape != rho.shape or t.ndim != 1 or t.size == 0:
+        raise ArtefactError(f"{path}: 'time' and 'density' must be one series each of the same length")
+    inp.data["trace/time"], inp.data["trace/density"] = t, rho
+    inp.data_path = path                      # the data file read: its sha256 goes into the fit's inputs
+    inp.attrs["trace_source"] = {"file": str(path), "sha256": sha256_file(path)}
+
+
 def read_inputs(cfg: FitConfig, config_path: str | None) -> dict[str, StageInput]:
     ins = {s: read_stage(s, getattr(cfg.inputs, s), config_path) for s in STAGES}
-    _read_h5(ins["equilibrate"], {"trace/time": "s", "trace/density": "kg/m^3"})
+    eq = ins["equilibrate"]
+    if not eq.data_path.is_file() and (eq.summary_path.parent / "trace.json").is_file():
+        _read_trace_json(eq)
+    else:
+        _read_h5(eq, {"trace/time": "s", "trace/density": "kg/m^3"})
     _read_h5(ins["tensile"], {"average/strain": "1", "average/stress_xx": "Pa"}, groups=("seeds",))
     _read_h5(ins["bulk"], {"average/volumetric_strain": "1", "average/pressure": "Pa"}, groups=("seeds",))
     _read_h5(ins["conductivity"], {"profile/z": "m", "profile/temperature": "K"})
@@ -477,6 +503,8 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
     if "thermal_expansion" in props and x["alpha"] < 0 and (smoke or "thermal_expansion" in cfg.omit_unphysical):
         props.pop("thermal_expansion")
         flags.append(f"omitted_thermal_expansion: fitted {x['alpha']:.4g} 1/K is unphysical {why}")
+    if "trace_source" in ins["equilibrate"].attrs:
+        flags.append("density_from_trace_json: the equilibrate artefact's trace.json export (no data.h5)")
     sunc = t["uncertainty"]
     lq = x["fit"]
     doc = {
