@@ -31,29 +31,19 @@ from .solid_args import Neighbours, ReferenceScratch, SchemeParams, SolidMateria
 def sym3_inverse_times(l00, l01, l02, l10, l11, l12, l20, l21, l22, m00, m01, m02, m11, m12, m22):
     """l M^-1 for a symmetric 3x3 M (returns l unchanged when M is singular): the gradient
     correction of the continuity / velocity-gradient pass."""
-    c00 = m11 * m22 - m12 * m12
-    c01 = m02 * m12 - m01 * m22
-    c02 = m01 * m12 - m02 * m11
-    det = m00 * c00 + m01 * c01 + m02 * c02
-    if abs(det) > 1e-12 * (abs(m00) + abs(m11) + abs(m22)) ** 3 and det != 0.0:
-        inv = 1.0 / det
-        b00 = c00 * inv; b01 = c01 * inv; b02 = c02 * inv
-        b11 = (m00 * m22 - m02 * m02) * inv
-        b12 = (m01 * m02 - m00 * m12) * inv
-        b22 = (m00 * m11 - m01 * m01) * inv
-        return (l00 * b00 + l01 * b01 + l02 * b02, l00 * b01 + l01 * b11 + l02 * b12,
-                l00 * b02 + l01 * b12 + l02 * b22,
-                l10 * b00 + l11 * b01 + l12 * b02, l10 * b01 + l11 * b11 + l12 * b12,
-                l10 * b02 + l11 * b12 + l12 * b22,
-                l20 * b00 + l21 * b01 + l22 * b02, l20 * b01 + l21 * b11 + l22 * b12,
-                l20 * b02 + l21 * b12 + l22 * b22)
-    return l00, l01, l02, l10, l11, l12, l20, l21, l22
+    b00, b01, b02, b11, b12, b22 = sym3_inverse(m00, m01, m02, m11, m12, m22, 1.0)
+    return (l00 * b00 + l01 * b01 + l02 * b02, l00 * b01 + l01 * b11 + l02 * b12,
+            l00 * b02 + l01 * b12 + l02 * b22,
+            l10 * b00 + l11 * b01 + l12 * b02, l10 * b01 + l11 * b11 + l12 * b12,
+            l10 * b02 + l11 * b12 + l12 * b22,
+            l20 * b00 + l21 * b01 + l22 * b02, l20 * b01 + l21 * b11 + l22 * b12,
+            l20 * b02 + l21 * b12 + l22 * b22)
 
 
 @njit(cache=True, inline="always")
 def sym3_inverse(m00, m01, m02, m11, m12, m22, fallback):
     """The entries (b00, b01, b02, b11, b12, b22) of M^-1 for a symmetric 3x3 M; ``fallback``
-    times I when M is singular (the same test as ``sym3_inverse_times``)."""
+    times I when M is singular."""
     c00 = m11 * m22 - m12 * m12
     c01 = m02 * m12 - m01 * m22
     c02 = m01 * m12 - m02 * m11
