@@ -113,15 +113,16 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("correction", ["plain", "lattice", "particle"])
-@pytest.mark.parametrize("dim,correct,beta,gamma,damping,s_m,mix,thermal_only", CASES)
+# the momentum corrections apply with the corrected velocity gradient only
+CASES_BY_CORRECTION = [c + (k,) for c in CASES for k in (("plain", "lattice", "particle") if c[1] else ("plain",))]
+
+
+@pytest.mark.parametrize("dim,correct,beta,gamma,damping,s_m,mix,thermal_only,correction", CASES_BY_CORRECTION)
 def test_fused_step_equals_reference_terms(dim, correct, beta, gamma, damping, s_m, mix, thermal_only, correction):
     """Both step compositions agree to round-off with each momentum correction: the plain sum
     (gnorm 1), a lattice factor (gnorm 1.05 on the stress, viscosity and artificial pressure)
     and the particle's own M_i^-1 on the stress (gnorm on the viscosity and artificial
     pressure), whose non-symmetric sigma B the fused kernels pack in their extra slots."""
-    if correction != "plain" and not correct:
-        pytest.skip("the corrections apply with the corrected velocity gradient")
     kw = {"plain": {}, "lattice": {"gnorm": 1.05}, "particle": {"gnorm": 1.05, "particle": True}}[correction]
     st_ref, par = body(dim, 7 + dim, mix, thermal_only)
     st_new = {k: a.copy() for k, a in st_ref.items()}
