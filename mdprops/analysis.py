@@ -103,13 +103,8 @@ def block_trend(values, times) -> dict:
     if v.size < 3:
         return {"slope_per_s": None, "slope_se_per_s": None, "drift": None, "significant": None,
                 "blocks": int(v.size)}
-    A = np.vstack([t - t.mean(), np.ones_like(t)]).T
-    coef, *_ = np.linalg.lstsq(A, v, rcond=None)
-    resid = v - A @ coef
-    s2 = float(resid @ resid) / (v.size - 2)
-    sxx = float(np.sum((t - t.mean()) ** 2))
-    se = float(np.sqrt(s2 / sxx)) if sxx > 0 else float("nan")
-    slope = float(coef[0])
+    coef, cov = np.polyfit(t - t.mean(), v, 1, cov=True)    # cov scaled by RSS / (n - 2)
+    slope, se = float(coef[0]), float(np.sqrt(cov[0, 0]))
     return {"slope_per_s": slope, "slope_se_per_s": se, "drift": slope * float(t.max() - t.min()),
             "significant": bool(abs(slope) > 2.0 * se), "blocks": int(v.size)}
 

@@ -27,7 +27,7 @@ from ..cluster import is_batch, task_settings
 from ..engine import read_chunks
 from ..executor import map_tasks
 from ..settings import choose_threads
-from ..units import ANGSTROM, ATM, FS, KB_REAL, KCAL_PER_MOL
+from ..units import ANGSTROM, ATM, FS, KB_REAL, KB_SI, KCAL_PER_MOL
 from ..trajectory import chain_pieces, interval
 from .common import EquilibratedState, StageBase, data_box, figure, reset_work, save_figure, write_h5, write_trajectories
 
@@ -207,7 +207,7 @@ def run_conductivity(cfg: ConductivityConfig, out_dir: Path, *, quiet: bool = Fa
     # tau = (Lz / 2 pi)^2 / D, D = kappa / (rho c) with the classical heat capacity of the MD
     # itself (3 kB per atom, Dulong-Petit); the blocks used should start well after tau
     volume = area * lz * ANGSTROM
-    rho_c = 3.0 * state.n_atoms * 1.380649e-23 / volume
+    rho_c = 3.0 * state.n_atoms * KB_SI / volume
     tau = (lz * ANGSTROM / (2.0 * np.pi)) ** 2 * rho_c / k_mean if k_mean > 0 else float("nan")
     t_first = float(t_blocks[0] - cfg.block_steps * cfg.timestep_s) if len(t_blocks) else float("nan")
     dt_mean, dt_std, dt_sem, _ = analysis.block_mean_error(dts)
