@@ -143,3 +143,25 @@ def test_fused_step_equals_reference_terms(dim, correct, beta, gamma, damping, s
         assert np.abs(a - b).max() <= 1e-10 * scale, name
     np.testing.assert_array_equal(st_ref["plastic"], st_new["plastic"])
     np.testing.assert_allclose(acc_new, acc_ref, rtol=0, atol=1e-10 * np.abs(acc_ref).max())
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("correction", ["lattice", "particle"])
+def test_momentum_sum_conserves_linear_momentum(dim, correction):
+    """sum_i m_i a_i = 0 for a free body (no gravity, damping or held particles) on an irregular
+    lattice with strained, plastic and viscous particles: each pair force of the momentum sum is
+    equal and opposite, with the lattice factor and with each particle's own M_i^-1 (whose
+    sigma B is not symmetric). Tolerance: round-off of the pair sums, 1e-12 of sum |m a|."""
+    st, par = body(dim, 30 + dim, True, False)
+    par = dict(par, fixed_mask=np.zeros_like(par["fixed_mask"]))
+    kw = {"gnorm": 1.05, "particle": correction == "particle"}
+    n = st["x"].shape[0]
+    w = ReferenceScratch(p=np.zeros(n), sigma=np.zeros((n, 3, 3)), sigma_th=np.zeros(n), cs=np.zeros(n),
+                         acc=np.zeros((n, 3)), drho=np.zeros(n), L=np.zeros((n, 3, 3)), te_sum=np.zeros(n),
+                         rate=np.zeros((n, 3, 3)), A=np.zeros((n, 3, 3)))
+    args = groups(st, par, True, 0.5, 0.3, 0.0, 1.0, np.zeros(3), **kw)
+    for _ in range(5):                          # stresses and velocities develop first
+        mechanical_step(*args, 2e-5, tuple(w))
+    f = par["mass"][:, None] * w.acc
+    assert np.abs(f).sum() > 0
+    np.testing.assert_allclose(f.sum(axis=0), 0.0, atol=1e-12 * np.abs(f).sum())
