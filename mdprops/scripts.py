@@ -129,6 +129,7 @@ def lateral_barostat_fix(kind: str, *, p_atm: float, pdamp_fs: float, temperatur
 def deform_chain_scripts(ff, *, data: str, timestep_fs: float, temperature: float, seed: int, axes: str,
                          erate_per_fs: float, steps: int, thermo_every: int, restart_every: int,
                          name: str = "run", pre_steps: int = 0, pre_tdamp_fs: float = 100.0,
+                         pre_ensemble: str = "nvt", pre_p_atm: float = 1.0, pre_pdamp_fs: float = 250.0,
                          ensemble: Optional[Sequence[str]] = None, dump_every: int = 0) -> tuple[str, str]:
     """(fresh, resume) inputs of one chained tensile/bulk run (:mod:`mdprops.chain`): the
     production run starts at step 0, writes ``ckpt/NAME.<step>.restart`` every ``restart_every``
@@ -137,7 +138,10 @@ def deform_chain_scripts(ff, *, data: str, timestep_fs: float, temperature: floa
     ``run N upto start 0 stop N`` and the same ``fix deform`` (whose start box LAMMPS keeps
     in the restart file), so the box follows the uninterrupted run exactly. ``ensemble``: the
     integration fixes (default ``fix nve``; uniaxial stress: :func:`lateral_barostat_fix`).
-    ``dump_every`` > 0: atom positions of the production run to ``traj.{PART}.dump``."""
+    ``dump_every`` > 0: atom positions of the production run to ``traj.{PART}.dump``.
+    ``pre_steps`` > 0: a pre-equilibration before step 0 (not checkpointed: a kill during it
+    restarts it), ``pre_ensemble`` ``nvt``, or ``npt`` (``aniso`` at ``pre_p_atm``: relaxes the box
+    shape, so that a barostatted production run does not start with a deviatoric pre-stress)."""
     from .chain import PART_MARK, RESTART_MARK, TIMER_MARK, checkpoint_commands, finish_commands
 
     spec = " ".join(f"{a} erate {erate_per_fs:.10g}" for a in axes)
@@ -148,8 +152,14 @@ def deform_chain_scripts(ff, *, data: str, timestep_fs: float, temperature: floa
     cmds += [f"timestep {timestep_fs:g}", velocity_command(temperature, seed)]
     if pre_steps > 0:
         cmds += thermo_commands(thermo_every)
-        cmds += [f"fix pre all nvt temp {temperature:g} {temperature:g} {pre_tdamp_fs:g}", f"run {int(pre_steps)}",
-                 "unfix pre"]
+        if pre_ensemble == "nvt":
+            pre = f"fix pre all nvt temp {temperature:g} {temperature:g} {pre_tdamp_fs:g}"
+        elif pre_ensemble == "npt":
+            pre = (f"fix pre all npt temp {temperature:g} {temperature:g} {pre_tdamp_fs:g} "
+                   f"aniso {pre_p_atm:.10g} {pre_p_atm:.10g} {pre_pdamp_fs:g}")
+        else:
+            raise ValueError(f"unknown pre-equilibration ensemble {pre_ensemble!r}")
+        cmds += [pre, f"run {int(pre_steps)}", "unfix pre"]
     cmds += ["reset_timestep 0"] + thermo_commands(thermo_every) + prod
     cmds += [TIMER_MARK, f"run {int(steps)}"] + finish_commands(name, steps)
     res = start_commands(ff, restart=RESTART_MARK)

@@ -34,7 +34,12 @@ class DeformBase(StageBase):
     seeds: list[int] = Field([101, 202, 303, 404, 505, 606, 707, 808], min_length=1, description="velocity seeds, one independent run each (paper: 8)")
     temperature_K: float = Field(300.0, gt=0, le=1e5, description="temperature of the Gaussian initial velocities")
     strain_rate_per_s: float = Field(5e9, gt=0, description="engineering strain rate (paper: 5e-6 /fs = 5e9 /s)")
-    pre_equilibration_steps: int = Field(0, ge=0, description="optional NVT steps at temperature_K before deforming (paper: 0)")
+    pre_equilibration_steps: int = Field(0, ge=0, description="optional steps at temperature_K before deforming (paper: 0)")
+    pre_equilibration_ensemble: Literal["nvt", "npt"] = Field(
+        "nvt", description="nvt: thermostat only (box fixed); npt: thermostat and an anisotropic barostat (aniso) at "
+                           "pre_equilibration_pressure_Pa, which relaxes the box shape (a deviatoric pre-stress) before "
+                           "a barostatted uniaxial-stress run")
+    pre_equilibration_pressure_Pa: float = Field(101325.0, description="target pressure of the npt pre-equilibration (1 atm)")
 
 
 class LateralBarostat(StrictModel):
@@ -104,7 +109,8 @@ def build_seed_runs(cfg: DeformBase, state: EquilibratedState, work: Path, axes:
             state.force_field, data=str(state.data.resolve()), timestep_fs=dt_fs, temperature=cfg.temperature_K,
             seed=seed, axes=axes, erate_per_fs=erate_fs, steps=steps, thermo_every=cfg.thermo_every,
             restart_every=checkpoint_interval(cfg.run.restart_every, cfg.thermo_every),
-            pre_steps=cfg.pre_equilibration_steps,
+            pre_steps=cfg.pre_equilibration_steps, pre_ensemble=cfg.pre_equilibration_ensemble,
+            pre_p_atm=cfg.pre_equilibration_pressure_Pa / ATM, pre_pdamp_fs=1000 * dt_fs,
             ensemble=cfg.ensemble() if isinstance(cfg, TensileConfig) else None,
             dump_every=interval(cfg.trajectory_every, cfg.thermo_every, steps))
         runs.append(ChainedRun(workdir=str(wd), name="run", script=state.header() + fresh,
