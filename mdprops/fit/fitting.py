@@ -250,3 +250,81 @@ def bulk_fit(volumetric_strain, pressure, *, min_points: int | None = None) -> B
     slope 3.8 GPa for dilatation) is the hydrostatic stress = -pressure."""
     return BulkFit(polyfit(volumetric_strain, -np.asarray(pressure, dtype=float), 1,
                            min_points=min_points, what="bulk p_r(dV/V) linear fit"))
+
+
+# ------------------------------------------------------- serially correlated MD series
+def block_jackknife(estimate, n_rows: int, n_blocks: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Delete-a-block jackknife of ``estimate(keep)`` (keep: boolean mask over ``n_rows``
+    time-ordered rows -> 1-D array of estimates) over ``n_blocks`` contiguous blocks: the full
+    estimate and its standard error sqrt((g-1)/g sum (theta_k - mean)^2). Contiguous blocks
+    longer than the correlation time keep the serial correlation of MD stress rows, which the
+    textbook OLS error ignores (it assumes independent rows)."""
+    g = int(n_blocks)
+    if g < 2 or n_rows < 2 * g:
+        raise FitInputError(f"block jackknife: {n_rows} rows for {g} blocks (at least 2 rows per block)")
+    full = np.atleast_1d(np.asarray(estimate(np.ones(n_rows, dtype=bool)), dtype=float))
+    edges = np.linspace(0, n_rows, g + 1).round().astype(int)
+    thetas = []
+    for k in range(g):
+        keep = np.ones(n_rows, dtype=bool)
+        keep[edges[k]:edges[k + 1]] = False
+        thetas.append(np.atleast_1d(np.asarray(estimate(keep), dtype=float)))
+    th = np.stack(thetas)
+    se = np.sqrt((g - 1) / g * np.sum((th - th.mean(axis=0)) ** 2, axis=0))
+    return full, se
+
+
+def slope_block_jackknife(x, y, degree: int = 1, n_blocks: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Polynomial coefficients of y(x) (highest power first) and their block-jackknife standard
+    errors over contiguous blocks of the (time-ordered) rows."""
+    x = np.asarray(x, dtype=float).ravel()
+    y = np.asarray(y, dtype=float).ravel()
+    return block_jackknife(lambda k: np.polyfit(x[k], y[k], degree), x.size, n_blocks)
+
+
+def isotropic_elastic_fit(strain, stress, n_blocks: int = 10) -> dict:
+    """Isotropic Hooke's law fitted to all three normal components of a box-deformation run:
+    sigma_ii(t) = lambda tr eps(t) + 2 mu eps_ii(t) + sigma0_i (i = x, y, z; ``strain`` and
+    ``stress`` (n, 3) time-ordered rows, SI). In uniaxial-stress tension the barostatted
+    lateral box moves by percents and its stress fluctuates by ~0.1 GPa around zero: a fit of
+    sigma_xx(eps_xx) alone puts that motion into its noise (sigma_xx = E eps_xx +
+    nu (sigma_yy + sigma_zz)), this fit uses it as signal. Returns lambda, mu (the Lame
+    constants), K = lambda + 2 mu/3, E = mu (3 lambda + 2 mu)/(lambda + mu),
+    nu = lambda / (2 (lambda + mu)), each with a block-jackknife standard error."""
+    e = np.asarray(strain, dtype=float)
+    s = np.asarray(stress, dtype=float)
+    if e.ndim != 2 or e.shape[1] != 3 or e.shape != s.shape:
+        raise FitInputError(f"isotropic fit: strain and stress must be (n, 3) arrays, got {e.shape} and {s.shape}")
+    if not (np.all(np.isfinite(e)) and np.all(np.isfinite(s))):
+        raise FitInputError("isotropic fit: data hold non-finite values")
+    n = e.shape[0]
+
+    def design(ek):
+        m = ek.shape[0]
+        tr = ek.sum(axis=1)
+        A = np.zeros((3 * m, 5))
+        for i in range(3):
+            A[i * m:(i + 1) * m, 0] = tr
+            A[i * m:(i + 1) * m, 1] = 2.0 * ek[:, i]
+            A[i * m:(i + 1) * m, 2 + i] = 1.0
+        return A
+
+    def estimate(keep):
+        ek, sk = e[keep], s[keep]
+        coef = np.linalg.lstsq(design(ek), sk.T.ravel(), rcond=None)[0]
+        lam, mu = coef[0], coef[1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            E = mu * (3 * lam + 2 * mu) / (lam + mu)
+            nu = lam / (2 * (lam + mu))
+        return np.array([lam, mu, lam + 2 * mu / 3, E, nu])
+
+    A = design(e)
+    if np.linalg.matrix_rank(A / np.maximum(np.abs(A).max(axis=0), 1e-300)) < 5:
+        raise FitInputError("isotropic fit: the strains do not separate volume and shape changes")
+    v, se = block_jackknife(estimate, n, n_blocks)
+    names = ("lame_lambda_Pa", "shear_modulus_Pa", "bulk_modulus_Pa", "youngs_modulus_Pa", "poisson_ratio")
+    out = {k: float(x) for k, x in zip(names, v)}
+    out.update({f"{k}_stderr": float(x) for k, x in zip(names, se)})
+    out.update({"n_rows": int(n), "n_blocks": int(n_blocks),
+                "model": "sigma_ii = lambda tr(eps) + 2 mu eps_ii + sigma0_i, OLS over the three components"})
+    return out

@@ -9,6 +9,7 @@ import datetime as _dt
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
@@ -258,6 +259,39 @@ def _seed_series(inp: StageInput, xname: str, yname: str) -> list[tuple[str, np.
 
 
 # -------------------------------------------------------------------------- fits
+JACKKNIFE_BLOCKS = 10
+
+
+def _fit_mask(x, window):
+    return F.window_mask(x, window.lower, window.upper, window.trim_start, window.trim_end)
+
+
+def _jackknife_slope_error(x, y, mask, degree) -> Optional[float]:
+    """Block-jackknife standard error of the linear coefficient of a degree-``degree`` fit over
+    the masked, time-ordered rows (MD stress rows are serially correlated, so the OLS error is
+    too small); None with fewer than 2 rows per block."""
+    xm, ym = np.asarray(x, float)[mask], np.asarray(y, float)[mask]
+    if xm.size < 2 * JACKKNIFE_BLOCKS:
+        return None
+    return float(F.slope_block_jackknife(xm, ym, degree, JACKKNIFE_BLOCKS)[1][-2])
+
+
+def _isotropic_cross_check(te: StageInput, seeds) -> Optional[dict]:
+    """Isotropic Hooke's law over the three normal components of each seed of a uniaxial-stress
+    run (``fitting.isotropic_elastic_fit``): a cross-check of E, nu and K; None where the data
+    lack the lateral stresses or are too short."""
+    fits = {}
+    for n, x, _y in seeds:
+        try:
+            e = np.column_stack([x, te.data[f"seeds/{n}/strain_yy"], te.data[f"seeds/{n}/strain_zz"]])
+            s = np.column_stack([te.data[f"seeds/{n}/stress_xx"], te.data[f"seeds/{n}/stress_yy"],
+                                 te.data[f"seeds/{n}/stress_zz"]])
+            fits[n] = F.isotropic_elastic_fit(e, s, JACKKNIFE_BLOCKS)
+        except (KeyError, F.FitInputError):
+            continue
+    return fits or None
+
+
 def _fit(x, y, deg, window, min_points, what, key):
     mask = F.window_mask(x, window.lower, window.upper, window.trim_start, window.trim_end)
     try:
@@ -303,6 +337,9 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
     spread = F.seed_spread(seed_fits)
     unc = F.combined_uncertainty(q.stderr, spread, len(seed_fits))
     E0, sE0 = float(q.coef[1]), float(unc[1])
+    sE0_ols, sE0_jk = sE0, _jackknife_slope_error(eps, sig, qmask, tdeg)
+    if sE0_jk is not None:
+        sE0 = max(sE0, sE0_jk)
     may_omit = set(cfg.omit_unphysical)
     if E0 <= 0 and (smoke or "youngs_modulus" in may_omit):
         omitted["youngs_modulus"] = E0
@@ -310,7 +347,8 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
         raise FitError(f"{te.data_path}: the fitted modulus E0 = b = {E0:.4g} Pa is not positive "
                        f"(sigma = a eps^2 + b eps + c; the tensile data do not stiffen under tension)")
     out["tensile"] = {"mode": tensile_mode(te), "fit": q, "linear": lin, "mask": qmask, "seed_fits": seed_fits, "seed_names": [n for n, *_ in seeds],
-                      "seeds": seeds, "spread": spread, "uncertainty": unc, "E0": E0, "E0_unc": sE0}
+                      "seeds": seeds, "spread": spread, "uncertainty": unc, "E0": E0, "E0_unc": sE0,
+                      "E0_unc_ols_or_seeds": sE0_ols, "E0_unc_block_jackknife": sE0_jk}
     # bulk -------------------------------------------------------------------
     bu = ins["bulk"]
     bw, bmin = cfg.bulk.window, cfg.bulk.min_points
@@ -322,6 +360,9 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
     bspread = F.seed_spread(bseed_fits)
     bunc = F.combined_uncertainty(bf.stderr, bspread, len(bseed_fits))
     K, sK = float(bf.coef[0]), float(bunc[0])
+    sK_jk = _jackknife_slope_error(ev, -pr, bmask, 1)
+    if sK_jk is not None:
+        sK = max(sK, sK_jk)
     if K <= 0 and (smoke or "bulk_modulus" in may_omit):
         omitted["bulk_modulus"] = K
     elif K <= 0:
@@ -344,7 +385,12 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
         nspread = F.seed_spread(nseed)
         nunc = F.combined_uncertainty(nf.stderr, nspread, len(nseed))
         nu, snu = -float(nf.coef[0]), float(nunc[0])
-        out["tensile"].update({"nu_fit": nf, "nu_seed_fits": nseed, "nu_spread": nspread})
+        snu_jk = _jackknife_slope_error(eps, lat, _fit_mask(eps, tw), 1)
+        if snu_jk is not None:
+            snu = max(snu, snu_jk)
+        out["tensile"].update({"nu_fit": nf, "nu_seed_fits": nseed, "nu_spread": nspread, "nu_unc": snu,
+                               "nu_unc_block_jackknife": snu_jk})
+        consistency["isotropic_fit_of_the_uniaxial_stress_run"] = _isotropic_cross_check(te, seeds)
         nu_what = "-d eps_lateral/d eps_xx of the uniaxial-stress run"
         if K > 0:
             e_k, se_k = F.youngs_from_bulk_and_poisson(K, nu, sK, snu)

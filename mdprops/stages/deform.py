@@ -149,6 +149,16 @@ def _slope_window(x, y, upper):
     return float(analysis.linear_slope(x[sel], y[sel])[0]) if sel.sum() >= 3 else float("nan")
 
 
+def _isotropic_fit(strain, stress) -> Optional[dict]:
+    """lambda, mu, K, E, nu of the whole run (``mdprops.fit.fitting.isotropic_elastic_fit``), or
+    None where the run is too short for its 10 jackknife blocks."""
+    from ..fit.fitting import FitInputError, isotropic_elastic_fit
+    try:
+        return isotropic_elastic_fit(strain, stress, n_blocks=10)
+    except FitInputError:
+        return None
+
+
 def _spread(values):
     v = [x for x in values if np.isfinite(x)]
     return float(np.std(v, ddof=1)) if len(v) > 1 else None
@@ -162,7 +172,7 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
     runs, wall, threads, workers, parts, (traj, traj_files) = _run_seeds(
         cfg, state, work, "x", cfg.steps, quiet, f"tensile {cfg.name}", config_path)
     stress_mode = cfg.mode == "uniaxial_stress"
-    ds, strains, stresses, lats = {}, [], [], []
+    ds, strains, stresses, lats, normal = {}, [], [], [], {}
     for seed, th in zip(cfg.seeds, runs):
         lx = analysis.force_evaluation_lengths(th["Lx"], cfg.strain_rate_per_s * cfg.timestep_s)
         eps = analysis.engineering_strain(lx)
@@ -179,6 +189,8 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
         strains.append(eps)
         stresses.append(sig)
         lats.append(0.5 * (eyy + ezz))
+        normal[seed] = (np.column_stack([eps, eyy, ezz]),
+                        np.column_stack([sig, -th["Pyy"] * ATM, -th["Pzz"] * ATM]))
     grid, mean, std = analysis.average_curves(strains, stresses)
     ds["/average/strain"], ds["/average/stress_xx"], ds["/average/stress_xx_std"] = (grid, "1"), (mean, "Pa"), (std, "Pa")
     _, lat_mean, lat_std = analysis.average_curves(strains, lats)
@@ -222,7 +234,10 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
             "lateral_pressure_target_Pa": cfg.lateral.pressure_Pa,
             "lateral_pressure_mean_Pa": float(np.mean(lat_p)), "lateral_pressure_std_Pa": float(np.std(lat_p)),
             "lateral_barostat": cfg.lateral.kind,
-            "final_lateral_strain": float(lat_mean[-1])})
+            "final_lateral_strain": float(lat_mean[-1]),
+            "isotropic_fit_seeds": {f"seed_{sd}": _isotropic_fit(*normal[sd]) for sd in cfg.seeds},
+            "isotropic_fit_is": "isotropic Hooke's law over sigma_xx, sigma_yy, sigma_zz and the three box strains of the "
+                                "whole run (the barostatted lateral box's motion is signal); errors: block jackknife"})
         fig, ax = figure()
         for seed, e, lt in zip(cfg.seeds, strains, lats):
             ax.plot(e, lt, lw=0.6, alpha=0.6, label=f"seed {seed}")

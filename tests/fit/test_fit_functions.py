@@ -92,3 +92,62 @@ def test_bulk_fit_sign_convention():
 
 def test_tangent_modulus():
     np.testing.assert_allclose(F.tangent_modulus(-66.7e9, 6.39e9, [0.0, 0.01]), [6.39e9, 6.39e9 - 1.334e9])
+
+
+# ----------------------------------------------- serially correlated rows (MD stress series)
+def _ar1(rng, n, rho, sigma, shape=()):
+    """AR(1) noise with stationary std sigma and lag-1 correlation rho (MD stress rows)."""
+    out = np.zeros((n,) + shape)
+    out[0] = sigma * rng.standard_normal(shape)
+    for k in range(1, n):
+        out[k] = rho * out[k - 1] + sigma * np.sqrt(1 - rho * rho) * rng.standard_normal(shape)
+    return out
+
+
+def test_block_jackknife_slope_error_matches_the_scatter_of_correlated_series():
+    """Over 300 realisations of a ramp with AR(1) noise (lag-1 correlation 0.8: the stress rows of
+    a thermo output every few fs), the block-jackknife standard error of the slope agrees with the
+    actual scatter of the fitted slopes within 25 % (300 realisations: the scatter itself is known to
+    ~4 %; the jackknife over 10 blocks is biased low by a few %), while the OLS error, which assumes
+    independent rows, is too small by about sqrt((1 + rho)/(1 - rho)) = 3."""
+    from mdprops.fit.fitting import polyfit, slope_block_jackknife
+    rng = np.random.default_rng(7)
+    x = np.linspace(0.0, 0.05, 1000)
+    slopes, jk, ols = [], [], []
+    for _ in range(300):
+        y = 5e9 * x + _ar1(rng, x.size, 0.8, 0.4e9)
+        coef, se = slope_block_jackknife(x, y, 1, 10)
+        slopes.append(coef[0]); jk.append(se[0]); ols.append(polyfit(x, y, 1).stderr[0])
+    actual = np.std(slopes, ddof=1)
+    assert np.mean(slopes) == pytest.approx(5e9, abs=3 * actual / np.sqrt(300))
+    assert 0.75 < np.mean(jk) / actual < 1.25
+    assert np.mean(ols) / actual < 0.5
+
+
+def test_isotropic_elastic_fit_recovers_lame_constants():
+    """Noise-free isotropic Hooke data give lambda, mu (and K, E, nu from them) to round-off;
+    with correlated noise the estimates lie within 3 jackknife standard errors of the truth."""
+    from mdprops.fit.fitting import isotropic_elastic_fit
+    lam, mu = 4.0e9, 1.5e9
+    n = 3000
+    t = np.linspace(0.0, 1.0, n)
+    eps = np.column_stack([0.05 * t, -0.015 * t + 0.01 * np.sin(40 * t), -0.012 * t + 0.008 * np.cos(31 * t)])
+    sig = lam * eps.sum(axis=1)[:, None] + 2 * mu * eps + np.array([1e8, -2e7, 3e7])
+    r = isotropic_elastic_fit(eps, sig)
+    K, E, nu = lam + 2 * mu / 3, mu * (3 * lam + 2 * mu) / (lam + mu), lam / (2 * (lam + mu))
+    for key, want in (("lame_lambda_Pa", lam), ("shear_modulus_Pa", mu), ("bulk_modulus_Pa", K),
+                      ("youngs_modulus_Pa", E), ("poisson_ratio", nu)):
+        assert r[key] == pytest.approx(want, rel=1e-9), key
+    rng = np.random.default_rng(3)
+    r = isotropic_elastic_fit(eps, sig + _ar1(rng, n, 0.7, 0.3e9, (3,)))
+    for key, want in (("lame_lambda_Pa", lam), ("shear_modulus_Pa", mu), ("youngs_modulus_Pa", E),
+                      ("poisson_ratio", nu)):
+        assert abs(r[key] - want) < 3 * r[f"{key}_stderr"], (key, r[key], r[f"{key}_stderr"])
+        assert r[f"{key}_stderr"] < 0.5 * abs(want), key          # the test can tell a wrong answer
+
+
+def test_isotropic_elastic_fit_refuses_a_box_that_only_changes_volume():
+    from mdprops.fit.fitting import FitInputError, isotropic_elastic_fit
+    e = np.repeat(np.linspace(0, 0.02, 100)[:, None], 3, axis=1)      # hydrostatic only: mu not separable
+    with pytest.raises(FitInputError, match="volume and shape"):
+        isotropic_elastic_fit(e, 3e9 * e)
