@@ -6,4 +6,7 @@ validated scene model; ``particles`` turns a scene into arrays; ``thermal`` driv
 solver and ``coupled`` the thermo-mechanical system; ``output`` writes H5MD/VTU/PVD and reads
 particles.h5 back; ``analytical`` the closed-form references.
 """
-from . import _threads  # noqa: F401  (sets a non-spinning threading layer before numba starts)
+from . import _numba_cache
+
+_numba_cache.configure()     # one numba cache directory per version of the kernel sources (stale code never loads)
+from . import _threads  # noqa: F401,E402  (sets a non-spinning threading layer before numba starts)

@@ -347,14 +347,15 @@ class Numerics(StrictModel):
     gradient_correction: bool = Field(
         True, description="normalise the velocity gradient by M_i^-1 (exact for linear fields, also at free surfaces); false: the paper's plain sums")
     momentum_correction: Literal["lattice", "particle", "none"] = Field(
-        "lattice", description="kernel-gradient correction of the momentum sum (applied with gradient_correction; the "
-                               "paper's plain sums, gradient_correction false, stay as printed): 'lattice' (default): one "
-                               "global factor, the moment of a full neighbourhood (right in the interior, soft at free "
-                               "faces: a 3D bar's P-wave front -2.9% at 41 particles); 'particle': each particle's own "
-                               "M_i^-1 (right stiffness at free faces: the front within 1% in 1D/2D/3D; next to a "
-                               "held face less accurate than 'lattice', a clamped strip -0.85% against -0.04%: "
-                               "docs/tmc-sph.md); 'none': the plain sum (+2.6% in 2D, +0.8% in 1D at h/dx "
-                               "1.8). true/false are read as 'lattice'/'none' (the earlier boolean key)")
+        "particle", description="kernel-gradient correction of the momentum sum (applied with gradient_correction; the "
+                                "paper's plain sums, gradient_correction false, stay as printed): 'particle' (default): "
+                                "each particle's own M_i^-1, held particles the mean of their free neighbours' (right "
+                                "stiffness at free faces: the P-wave front within 1% in 1D/2D/3D; a clamped strip's "
+                                "stress -0.11% in 2D, -0.15% in 3D; +21% per step); 'lattice': one global factor, the "
+                                "moment of a full neighbourhood (exact in the interior, soft at free faces: a 3D bar's "
+                                "front -2.9% at 41 particles, -5.5% at 21); 'none': the plain sum (+2.6% in 2D, +0.8% in "
+                                "1D at h/dx 1.8); docs/tmc-sph.md. true/false are read as 'lattice'/'none' (the earlier "
+                                "boolean key)")
 
     @field_validator("momentum_correction", mode="before")
     @classmethod

@@ -169,6 +169,8 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         "mechanics_criterion": criterion,
         "plane": plane,
         "laplacian": scene.numerics.laplacian,
+        "momentum_correction": (scene.numerics.momentum_correction if scene.numerics.gradient_correction
+                                else "none (gradient_correction false: the paper's plain sums)"),
         "mass_scaling": ps.mass_scaling,
         "thermal_limit_s": th_limit,
         "thermal_limit_method": th_method,

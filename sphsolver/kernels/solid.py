@@ -56,23 +56,16 @@ def sym3_inverse(m00, m01, m02, m11, m12, m22, fallback):
 
 
 @njit(cache=True, inline="always")
-def gradient_correction_inverse(x, rho, mass, mech, held, nbr, width, i, h, dim, kfac, inv_h, fallback):
-    """B_i = M_i^-1 with M_i = sum_j V_j x_ij (x) x_ij (-W'/r) over the mechanical neighbours
-    (the matrix of the corrected velocity gradient; ``width`` slots of ``nbr[i]`` are read, a
-    slot holding i itself adds 0); unused dimensions get 1 on the diagonal. ``fallback`` I when
-    M is singular, or when i or a neighbour within h has a prescribed velocity component
-    (``held``): next to a held face B must not change from particle to particle (see
-    ``corrected_stress_over_rho2``)."""
-    if held[i, 0] or held[i, 1] or held[i, 2]:
-        return fallback, 0.0, 0.0, fallback, 0.0, fallback
+def own_gradient_correction_inverse(x, rho, mass, mech, nbr, width, i, h, dim, kfac, inv_h, fallback):
+    """B_i = M_i^-1 with M_i = sum_j V_j x_ij (x) x_ij (-W'/r) over all mechanical neighbours of
+    i in the first ``width`` slots of ``nbr[i]`` (a slot holding i itself adds 0); unused
+    dimensions get 1 on the diagonal; ``fallback`` I when M is singular."""
     m00 = 0.0; m01 = 0.0; m02 = 0.0; m11 = 0.0; m12 = 0.0; m22 = 0.0
     xi0 = x[i, 0]; xi1 = x[i, 1]; xi2 = x[i, 2]
     for k in range(width):
         j = nbr[i, k]
         if not mech[j]:
             continue
-        if held[j, 0] or held[j, 1] or held[j, 2]:
-            return fallback, 0.0, 0.0, fallback, 0.0, fallback
         xij0 = xi0 - x[j, 0]
         xij1 = xi1 - x[j, 1]
         xij2 = xi2 - x[j, 2]
@@ -88,6 +81,47 @@ def gradient_correction_inverse(x, rho, mass, mech, held, nbr, width, i, h, dim,
     return sym3_inverse(m00, m01, m02, m11, m12, m22, fallback)
 
 
+@njit(cache=True, fastmath=True)
+def gradient_correction_inverse(x, rho, mass, mech, held, nbr, width, i, h, dim, kfac, inv_h, fallback):
+    """The B_i of the momentum sum's per-particle correction. A free particle: its own
+    M_i^-1 (``own_gradient_correction_inverse``, held neighbours included: they are material).
+    A particle with a prescribed velocity component (``held``): the kernel-weighted mean of its
+    free neighbours' own B (``fallback`` I when it has none). A held particle's own M lacks the
+    far side of the wall, and B must not jump between the wall and the particles next to it:
+    where B changes from particle to particle the sum has a term sigma sum_j V_j (B_j - B_i)
+    grad W that does not vanish for a uniform stress with a normal component on the face (the
+    reaction at a held face). With the mean, B next to a flat wall varies only along the wall,
+    and that term cancels between the neighbours on either side (clamped strip: sigma_xx
+    -0.11 % in 2D and -0.15 % in 3D; the earlier rule, held particles and their neighbours at
+    ``fallback``, gave -0.85 % and -1.26 %: docs/tmc-sph.md). The neighbours' B are computed
+    over all their slots (``nbr.shape[1]``; padding slots hold the particle itself)."""
+    if not (held[i, 0] or held[i, 1] or held[i, 2]):
+        return own_gradient_correction_inverse(x, rho, mass, mech, nbr, width, i, h, dim, kfac, inv_h, fallback)
+    full = nbr.shape[1]
+    a0 = 0.0; a1 = 0.0; a2 = 0.0; a3 = 0.0; a4 = 0.0; a5 = 0.0; ws = 0.0
+    xi0 = x[i, 0]; xi1 = x[i, 1]; xi2 = x[i, 2]
+    for k in range(full):
+        j = nbr[i, k]
+        if j == i or not mech[j] or held[j, 0] or held[j, 1] or held[j, 2]:
+            continue
+        xij0 = xi0 - x[j, 0]
+        xij1 = xi1 - x[j, 1]
+        xij2 = xi2 - x[j, 2]
+        r = math.sqrt(xij0 * xij0 + xij1 * xij1 + xij2 * xij2)
+        q = max(1.0 - r * inv_h, 0.0)
+        wv = mass[j] / rho[j] * q * q * q * (1.0 + 3.0 * r * inv_h)      # Lucy W up to its constant
+        if wv <= 0.0:
+            continue
+        b0, b1, b2, b3, b4, b5 = own_gradient_correction_inverse(x, rho, mass, mech, nbr, full, j, h, dim, kfac,
+                                                                 inv_h, fallback)
+        a0 += wv * b0; a1 += wv * b1; a2 += wv * b2; a3 += wv * b3; a4 += wv * b4; a5 += wv * b5
+        ws += wv
+    if ws <= 0.0:
+        return fallback, 0.0, 0.0, fallback, 0.0, fallback
+    inv = 1.0 / ws
+    return a0 * inv, a1 * inv, a2 * inv, a3 * inv, a4 * inv, a5 * inv
+
+
 @njit(cache=True, parallel=True, fastmath=True)
 def corrected_stress_over_rho2(x, rho, mass, sigma, mech, nbr, cnt, h, dim, particle, gnorm, held, A):
     """A_i = sigma_i B_i / rho_i^2 (N, 3, 3), the stress the momentum sum pairs with grad W:
@@ -95,10 +129,7 @@ def corrected_stress_over_rho2(x, rho, mass, sigma, mech, nbr, cnt, h, dim, part
     particles get their own, larger B: right stiffness at free faces, edges and corners);
     False: B = gnorm I (the lattice normalisation of a full neighbourhood; gnorm = 1: the
     paper's plain sum). Particles with a prescribed velocity component (``held`` (N, 3) bool)
-    and their neighbours keep gnorm I: where B changes from particle to particle the sum has a
-    term sigma sum_j V_j (B_j - B_i) grad W that does not vanish for a uniform stress whose
-    normal component on the face is not zero. At a free face that component is zero; at a held
-    face it is the reaction (a clamped strip with B on every particle: -3.7 % in sigma_xx).
+    get the mean B of their free neighbours (``gradient_correction_inverse``).
     Not symmetric in general. Thermal-only rows: 0."""
     n = x.shape[0]
     kfac = 12.0 * lucy_alpha(h, dim) / (h * h)

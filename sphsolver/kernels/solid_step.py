@@ -52,7 +52,7 @@ def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s
     thermal term) as A = sigma B / rho^2 (B = M_i^-1, the particle's gradient correction, when
     ``particle``; else gnorm I: see ``kernels.solid.corrected_stress_over_rho2``), the adiabatic
     wave speed c = sqrt([E + (3 K alpha)^2 T0/(rho c_v)]/(rho s_m)) and |p|/rho^2, packed per
-    particle (particles with a prescribed velocity, ``held``, keep gnorm I: the wall). ``wide``
+    particle (particles with a prescribed velocity, ``held``: the mean B of their free neighbours). ``wide``
     False: the 2D layout (MOM_WIDTH_2D), True: 3D (MOM_WIDTH_3D)."""
     n = x.shape[0]
     width = nbr.shape[1]

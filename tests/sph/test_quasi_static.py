@@ -49,15 +49,17 @@ def run(d):
     return res, fields
 
 
-def test_free_uniform_expansion_is_stress_free_with_the_plane_strain_strain():
+@pytest.mark.parametrize("correction,in_plane", [("particle", 0.01), ("lattice", 0.005)])
+def test_free_uniform_expansion_is_stress_free_with_the_plane_strain_strain(correction, in_plane):
     """A free plate heated uniformly by dT: in-plane stresses vanish and the in-plane strain
     is (1 + nu) alpha dT_eff (plane strain), dT_eff = dT - 2 beta e from the thermoelastic
     term of the strain increment (beta = 3 K alpha T0/(rho c)); sigma_zz = -E alpha dT_eff.
     Tolerances: 0.5% (the solver is geometrically nonlinear at e ~ 1e-3, the formula
-    linear); in-plane stress below 0.5% of |sigma_zz| (residual tolerance 1e-5 x the surface
-    truncation of the corrected gradient)."""
+    linear); in-plane stress, the surface truncation of the corrected gradient in a strip of 7
+    rows, below 1% of |sigma_zz| with the per-particle momentum correction (the default; measured
+    0.67%, the near-face particles' own B) and 0.5% with the lattice factor (measured 0.30%)."""
     E, nu, alpha, dT, rho, c, T0, L = 70e9, 0.3, 2e-5, 50.0, 2700.0, 900.0, 300.0, 0.2
-    res, f = run(strip(E=E, nu=nu, alpha=alpha, dT=dT, rho=rho, c=c, T0=T0, L=L))
+    res, f = run(strip(E=E, nu=nu, alpha=alpha, dT=dT, rho=rho, c=c, T0=T0, L=L, momentum_correction=correction))
     x0, u, s = f["initial_position"], f["displacement"], f["stress"]
     left, right = x0[:, 0] < 1e-9, x0[:, 0] > L - 1e-9
     strain = (u[right, 0].mean() - u[left, 0].mean()) / L
@@ -69,7 +71,7 @@ def test_free_uniform_expansion_is_stress_free_with_the_plane_strain_strain():
     assert f["temperature"].mean() - T0 == pytest.approx(dT_eff, rel=1e-3)   # the coupling term is booked
     szz = -E * alpha * dT_eff
     assert np.median(s[:, 2]) == pytest.approx(szz, rel=0.01)
-    assert np.max(np.abs(s[:, [0, 1, 3]])) < 5e-3 * abs(szz)
+    assert np.max(np.abs(s[:, [0, 1, 3]])) < in_plane * abs(szz)
     q = res["quasi_static"]
     assert res["mechanics"] == "quasi_static" and q["all_converged"]
     assert q["max_residual"] <= 1e-5
@@ -97,6 +99,35 @@ def test_clamped_strip_stress_and_reactions():
     reac = np.array(q["final"]["reaction_sum"])
     assert abs(reac[0]) < 1e-9 * abs(expected) * dx         # both clamps: equal and opposite
     assert q["final"]["net_force_over_gross"] < 1e-10
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("correction", ["particle", "lattice"])
+def test_clamped_strip_stress_with_each_momentum_correction(dim, correction):
+    """The clamped, uniformly heated strip (21 x 7 (x 7) particles) with each momentum sum:
+    interior sigma_xx = -E alpha dT/(1 - nu) in plane strain, -E alpha dT in 3D (sigma_yy =
+    sigma_zz = 0, eps_xx = 0). Measured (median): particle -0.11 % (2D) / -0.15 % (3D), lattice
+    -0.04 % / -0.05 %. The earlier wall rule of the particle correction (held particles and
+    their neighbours at the lattice factor) gave -0.85 % / -1.26 %: the 0.5 % bound tells the
+    two apart. The largest |sigma_yy| is the surface truncation of 7 rows (1.3 % in 3D)."""
+    E, nu, alpha, dT, L = 70e9, 0.3, 2e-5, 50.0, 0.2
+    nx, ny = 21, 7
+    d = strip(nx=nx, ny=ny, E=E, nu=nu, alpha=alpha, dT=dT, c=1e9, clamp=True, momentum_correction=correction)
+    dx = L / (nx - 1)
+    expected = -E * alpha * dT / (1 - nu)
+    if dim == 3:
+        d["dimension"] = 3
+        d["bodies"][0]["box"] = {"lower": [0.0, 0.0, 0.0], "upper": [L, (ny - 1) * dx, (ny - 1) * dx]}
+        for b in d["velocity_boundaries"]:
+            b["velocity"] = [0.0, None, None]
+        expected = -E * alpha * dT
+    res, f = run(d)
+    x0, s = f["initial_position"], f["stress"]
+    interior = (x0[:, 0] > 3 * dx) & (x0[:, 0] < L - 3 * dx)
+    assert np.median(s[interior, 0]) == pytest.approx(expected, rel=0.005)
+    assert np.max(np.abs(s[interior, 1])) < 0.02 * abs(expected)
+    assert res["quasi_static"]["all_converged"]
+    assert res["momentum_correction"] == correction
 
 
 def test_auto_picks_quasi_static_for_the_plates_and_dynamic_for_the_paper_plate():

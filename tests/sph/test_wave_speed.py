@@ -5,13 +5,13 @@ lateral coupling), pushed at one end: the compression front travels at c = sqrt(
 (with nu = 0 the plane wave leaves the free lateral faces traction-free: no dispersion in
 the exact solution). The plain SPH momentum sum carries the kernel's lattice moment (1.053 in
 2D, 1.016 in 1D at h/dx 1.8), i.e. c +2.6% / +0.8%, the same at every resolution. One global
-lattice factor (``momentum_correction: lattice``, the default) removes it in the interior but leaves the particles near the free lateral faces
+lattice factor (``momentum_correction: lattice``) removes it in the interior but leaves the particles near the free lateral faces
 soft (their truncated neighbourhoods have a smaller moment): the front then lags by a fraction
 that shrinks with the share of near-face particles, first order in dx/width (2D n = 81: -1.0,
 -0.7, -0.15% at widths 0.25, 0.5, 1.0; 3D width 0.25: -5.5, -2.9, -2.0% at n = 21/41/61). The
-option ``momentum_correction: particle`` corrects each particle's stress with its own M_i^-1,
-which gives the faces their stiffness back; the convergence tests below use it (the default's
-3D numbers are in test_a_lattice_factor_leaves_the_free_faces_soft and docs/tmc-sph.md).
+default ``momentum_correction: particle`` corrects each particle's stress with its own M_i^-1,
+which gives the faces their stiffness back (the lattice factor's 3D numbers are in
+test_a_lattice_factor_leaves_the_free_faces_soft and docs/tmc-sph.md).
 """
 import math
 
@@ -28,7 +28,7 @@ E, RHO = 1.0e9, 1000.0
 C = math.sqrt(E / RHO)
 
 
-def measured_speed(dim, n, h_over_dx=1.8, correction="particle"):
+def measured_speed(dim, n, h_over_dx=1.8, correction=None):
     """Front speed: the face x = 0 is pushed at V from t = 0; the point where the centre line's
     velocity crosses V/2 is tracked while the front crosses the middle of the bar, and its speed
     is the slope of a straight-line fit (start-up and end effects drop out)."""
@@ -46,7 +46,7 @@ def measured_speed(dim, n, h_over_dx=1.8, correction="particle"):
          "velocity_boundaries": [{"name": "piston", "region": {"body": "b", "side": "xmin",
                                                               "layers": int(math.ceil(h_over_dx))},
                                   "velocity": [V] + [None] * (dim - 1)}],
-         "numerics": {"beta1": 0.5, "beta2": 0.5, "momentum_correction": correction},
+         "numerics": {"beta1": 0.5, "beta2": 0.5, **({"momentum_correction": correction} if correction else {})},
          "time": {"end": 1.0, "outputs": []}, "output_vtu": False}
     sc = validate(Scene, d, "<test>")
     ps = build_particles(sc)
@@ -78,11 +78,11 @@ def measured_speed(dim, n, h_over_dx=1.8, correction="particle"):
     return float(slope)
 
 
-@pytest.mark.parametrize("dim,correction", [(1, "lattice"), (2, "lattice"), (2, "particle"), (3, "particle")])
+@pytest.mark.parametrize("dim,correction", [(2, "lattice"), (1, None), (2, None), (3, None)])
 def test_p_wave_speed_converges_to_analytical(dim, correction):
     """Measured: 1D -0.36, -0.13, -0.05% at n = 41/81/161 (both corrections: no lateral faces;
-    plain sums +0.4, +0.7, +0.75%, toward the +0.8% bias); 2D -1.6, -0.7% (lattice, the default)
-    and -0.59, -0.23% (particle) at n = 41/81; 3D -0.95, -0.36% at n = 21/41 with the particle
+    plain sums +0.4, +0.7, +0.75%, toward the +0.8% bias); 2D -1.6, -0.7% (lattice)
+    and -0.59, -0.23% (particle, the default) at n = 41/81; 3D -0.95, -0.36% at n = 21/41 with the particle
     correction (the lattice factor: -5.5, -2.9%, the next test). 1% is the floor of the
     acceptance; the front's measurement (a V/2 crossing interpolated between particles) is
     itself first order, ~0.1-0.5% at these sizes."""
