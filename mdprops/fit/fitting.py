@@ -282,7 +282,7 @@ def slope_block_jackknife(x, y, degree: int = 1, n_blocks: int = 10) -> tuple[np
     return block_jackknife(lambda k: np.polyfit(x[k], y[k], degree), x.size, n_blocks)
 
 
-def isotropic_elastic_fit(strain, stress, n_blocks: int = 10) -> dict:
+def isotropic_elastic_fit(strain, stress, n_blocks: int = 10, lag: int = 0) -> dict:
     """Isotropic Hooke's law fitted to all three normal components of a box-deformation run:
     sigma_ii(t) = lambda tr eps(t) + 2 mu eps_ii(t) + sigma0_i (i = x, y, z; ``strain`` and
     ``stress`` (n, 3) time-ordered rows, SI). In uniaxial-stress tension the barostatted
@@ -290,7 +290,13 @@ def isotropic_elastic_fit(strain, stress, n_blocks: int = 10) -> dict:
     sigma_xx(eps_xx) alone puts that motion into its noise (sigma_xx = E eps_xx +
     nu (sigma_yy + sigma_zz)), this fit uses it as signal. Returns lambda, mu (the Lame
     constants), K = lambda + 2 mu/3, E = mu (3 lambda + 2 mu)/(lambda + mu),
-    nu = lambda / (2 (lambda + mu)), each with a block-jackknife standard error."""
+    nu = lambda / (2 (lambda + mu)), each with a block-jackknife standard error.
+
+    ``lag`` > 0: instrumental variables instead of OLS, the strains ``lag`` rows earlier as the
+    instruments (just identified: coef = (Z^T A)^-1 Z^T sigma). A barostat moves the box in
+    response to the stress noise, so the current strain is correlated with the current noise
+    and OLS is biased; strains from longer ago than the noise's correlation time (a few fs) are
+    not, and still follow the current strain (the box moves over ~100 fs)."""
     e = np.asarray(strain, dtype=float)
     s = np.asarray(stress, dtype=float)
     if e.ndim != 2 or e.shape[1] != 3 or e.shape != s.shape:
@@ -309,9 +315,18 @@ def isotropic_elastic_fit(strain, stress, n_blocks: int = 10) -> dict:
             A[i * m:(i + 1) * m, 2 + i] = 1.0
         return A
 
+    lag = int(lag)
+    if lag < 0 or lag >= n // 2:
+        raise FitInputError(f"isotropic fit: lag {lag} rows for {n} rows")
+    e_now, s_now, e_inst = e[lag:], s[lag:], e[:n - lag]
+
     def estimate(keep):
-        ek, sk = e[keep], s[keep]
-        coef = np.linalg.lstsq(design(ek), sk.T.ravel(), rcond=None)[0]
+        ek, sk = e_now[keep], s_now[keep]
+        if lag == 0:
+            coef = np.linalg.lstsq(design(ek), sk.T.ravel(), rcond=None)[0]
+        else:
+            Z = design(e_inst[keep])
+            coef = np.linalg.solve(Z.T @ design(ek), Z.T @ sk.T.ravel())
         lam, mu = coef[0], coef[1]
         with np.errstate(divide="ignore", invalid="ignore"):
             E = mu * (3 * lam + 2 * mu) / (lam + mu)
@@ -321,10 +336,11 @@ def isotropic_elastic_fit(strain, stress, n_blocks: int = 10) -> dict:
     A = design(e)
     if np.linalg.matrix_rank(A / np.maximum(np.abs(A).max(axis=0), 1e-300)) < 5:
         raise FitInputError("isotropic fit: the strains do not separate volume and shape changes")
-    v, se = block_jackknife(estimate, n, n_blocks)
+    v, se = block_jackknife(estimate, n - lag, n_blocks)
     names = ("lame_lambda_Pa", "shear_modulus_Pa", "bulk_modulus_Pa", "youngs_modulus_Pa", "poisson_ratio")
     out = {k: float(x) for k, x in zip(names, v)}
     out.update({f"{k}_stderr": float(x) for k, x in zip(names, se)})
-    out.update({"n_rows": int(n), "n_blocks": int(n_blocks),
-                "model": "sigma_ii = lambda tr(eps) + 2 mu eps_ii + sigma0_i, OLS over the three components"})
+    out.update({"n_rows": int(n - lag), "n_blocks": int(n_blocks), "instrument_lag_rows": lag,
+                "model": "sigma_ii = lambda tr(eps) + 2 mu eps_ii + sigma0_i over the three components, "
+                         + ("OLS" if lag == 0 else f"instrumental variables (the strains {lag} rows earlier)")})
     return out

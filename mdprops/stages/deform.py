@@ -149,12 +149,20 @@ def _slope_window(x, y, upper):
     return float(analysis.linear_slope(x[sel], y[sel])[0]) if sel.sum() >= 3 else float("nan")
 
 
-def _isotropic_fit(strain, stress) -> Optional[dict]:
-    """lambda, mu, K, E, nu of the whole run (``mdprops.fit.fitting.isotropic_elastic_fit``), or
-    None where the run is too short for its 10 jackknife blocks."""
+#: the instruments of the isotropic fit lag the stress rows by at least this time (the stress
+#: noise is correlated over ~5-10 fs, the barostatted box moves over ~100 fs)
+INSTRUMENT_LAG_S = 2.5e-14
+
+
+def _isotropic_fit(strain, stress, row_dt_s: float) -> Optional[dict]:
+    """lambda, mu, K, E, nu of the whole run (``mdprops.fit.fitting.isotropic_elastic_fit``), by
+    OLS and by instrumental variables (strains INSTRUMENT_LAG_S earlier); None where the run is
+    too short for its 10 jackknife blocks."""
     from ..fit.fitting import FitInputError, isotropic_elastic_fit
+    lag = max(1, int(math.ceil(INSTRUMENT_LAG_S / row_dt_s - 1e-9)))
     try:
-        return isotropic_elastic_fit(strain, stress, n_blocks=10)
+        return {"ols": isotropic_elastic_fit(strain, stress, n_blocks=10),
+                "instrumental": isotropic_elastic_fit(strain, stress, n_blocks=10, lag=lag)}
     except FitInputError:
         return None
 
@@ -235,7 +243,8 @@ def run_tensile(cfg: TensileConfig, out_dir: Path, *, quiet: bool = False, force
             "lateral_pressure_mean_Pa": float(np.mean(lat_p)), "lateral_pressure_std_Pa": float(np.std(lat_p)),
             "lateral_barostat": cfg.lateral.kind,
             "final_lateral_strain": float(lat_mean[-1]),
-            "isotropic_fit_seeds": {f"seed_{sd}": _isotropic_fit(*normal[sd]) for sd in cfg.seeds},
+            "isotropic_fit_seeds": {f"seed_{sd}": _isotropic_fit(*normal[sd], cfg.thermo_every * cfg.timestep_s)
+                                    for sd in cfg.seeds},
             "isotropic_fit_is": "isotropic Hooke's law over sigma_xx, sigma_yy, sigma_zz and the three box strains of the "
                                 "whole run (the barostatted lateral box's motion is signal); errors: block jackknife"})
         fig, ax = figure()

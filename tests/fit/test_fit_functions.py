@@ -151,3 +151,30 @@ def test_isotropic_elastic_fit_refuses_a_box_that_only_changes_volume():
     e = np.repeat(np.linspace(0, 0.02, 100)[:, None], 3, axis=1)      # hydrostatic only: mu not separable
     with pytest.raises(FitInputError, match="volume and shape"):
         isotropic_elastic_fit(e, 3e9 * e)
+
+
+def test_instrumental_isotropic_fit_removes_the_barostat_feedback_bias():
+    """A lateral box that moves in response to its stress (a first-order barostat, d eps/dt =
+    -g sigma, relaxing over ~30 rows; lateral strain std 1.6 %, as the 3,168-atom box wanders)
+    makes the current strain correlated with the current noise: OLS is then biased (measured:
+    mu 0.70 instead of 1.5 GPa, 8 errors off), the strains 20 rows earlier as instruments are not
+    (noise correlated over ~3 rows; measured 1.54 +- 0.07 GPa). IV within 3 jackknife errors of the
+    truth, OLS more than 3 away: the test tells the two apart."""
+    from mdprops.fit.fitting import isotropic_elastic_fit
+    rng = np.random.default_rng(5)
+    lam, mu, n = 4.0e9, 1.5e9, 20000
+    noise = _ar1(rng, n, 0.5, 0.4e9, (3,))
+    eps = np.zeros((n, 3))
+    sig = np.zeros((n, 3))
+    ramp = np.linspace(0.0, 0.05, n)
+    lat = np.zeros(2)
+    for k in range(n):
+        e = np.array([ramp[k], lat[0], lat[1]])
+        s = lam * e.sum() + 2 * mu * e + noise[k]
+        eps[k], sig[k] = e, s
+        lat -= 5e-12 * s[1:]            # the lateral box follows its stress (first-order barostat)
+    ols = isotropic_elastic_fit(eps, sig)
+    iv = isotropic_elastic_fit(eps, sig, lag=20)
+    assert abs(iv["shear_modulus_Pa"] - mu) < 3 * iv["shear_modulus_Pa_stderr"], iv
+    assert abs(ols["shear_modulus_Pa"] - mu) > 3 * ols["shear_modulus_Pa_stderr"], ols
+    assert iv["instrument_lag_rows"] == 20 and "instrumental" in iv["model"]

@@ -270,7 +270,8 @@ def test_fcc_uniaxial_stress_gives_E_and_nu_of_the_lattice_sums(fcc):
     # the whole-run isotropic Hooke fit is reported per seed (a cubic crystal is not isotropic:
     # only its presence and its form are checked here; its accuracy: tests/fit/test_fit_functions.py)
     iso = r["isotropic_fit_seeds"]["seed_1"]
-    assert iso is not None and iso["n_blocks"] == 10 and np.isfinite(iso["youngs_modulus_Pa"])
+    assert iso is not None and iso["ols"]["n_blocks"] == 10 and np.isfinite(iso["ols"]["youngs_modulus_Pa"])
+    assert iso["instrumental"]["instrument_lag_rows"] >= 1
     a = eq["results"]["final_box_m"][0] / 4 / SIG
     c11, c12 = ljref.cubic_elastic_constants(a, 2.5)
     E0, nu0 = ljref.uniaxial_stress_moduli(c11, c12)

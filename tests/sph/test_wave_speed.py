@@ -113,3 +113,12 @@ def test_p_wave_speed_across_the_validated_support_range(h_over_dx, correction):
     1.5 / 2.0 / 2.5 (measured)."""
     err = abs(measured_speed(2, 121, h_over_dx=h_over_dx, correction=correction) / C - 1.0)
     assert err <= 0.01, err
+
+
+@pytest.mark.parametrize("h_over_dx", [1.5, 2.5])
+def test_3d_p_wave_speed_at_the_ends_of_the_validated_support_range(h_over_dx):
+    """3D (default correction), width 0.25 L: at n = 21 -1.06 / -0.82 / -1.03 % at h/dx 1.5 / 2.0 /
+    2.5 (-0.95 % at 1.8), at n = 31 -0.66 / -0.61 % at 1.5 / 2.5 (measured 2026-12-21): within
+    1 % once the bar is 8 particles wide, and converging."""
+    err = abs(measured_speed(3, 31, h_over_dx=h_over_dx) / C - 1.0)
+    assert err <= 0.01, err
