@@ -211,15 +211,18 @@ def propagate_card(bar: _Bar, props: dict, unc: dict, cfg: CardUncertaintyConfig
         if u is None or u == 0.0 or (no_stress and k in ELASTIC):
             held.append(k)
             continue
+        plus = dict(props, **{k: props[k] + u})
+        yp = evaluate(plus, dt) if needs_solve([k]) else restress(plus, centre)
         if props[k] - u <= 0:
-            raise ValueError(f"{k}: value {props[k]:g} minus its uncertainty {u:g} is not positive: the linear "
-                             f"estimate does not apply (use the Monte Carlo estimate)")
-        plus, minus = dict(props, **{k: props[k] + u}), dict(props, **{k: props[k] - u})
-        if needs_solve([k]):
-            yp, ym = evaluate(plus, dt), evaluate(minus, dt)
-        else:
-            yp, ym = restress(plus, centre), restress(minus, centre)
-        linear[k] = {"value": props[k], "uncertainty": u,
+            # value - u is not a material (an unresolved property, e.g. alpha 3e-6 +- 2e-5): the
+            # contribution is the one-sided difference y(value + u) - y(value), exact for the
+            # stresses (linear in K and alpha); no curvature
+            linear[k] = {"value": props[k], "uncertainty": u, "one_sided": True,
+                         "contribution": {n: (yp[n] - centre[n]).tolist() for n in names}, "curvature": None}
+            continue
+        minus = dict(props, **{k: props[k] - u})
+        ym = evaluate(minus, dt) if needs_solve([k]) else restress(minus, centre)
+        linear[k] = {"value": props[k], "uncertainty": u, "one_sided": False,
                      "contribution": {n: ((yp[n] - ym[n]) / 2.0).tolist() for n in names},
                      "curvature": {n: ((yp[n] + ym[n] - 2.0 * centre[n]) / 2.0).tolist() for n in names}}
     u_lin = {n: np.sqrt(sum(np.asarray(linear[k]["contribution"][n]) ** 2 for k in linear)).tolist()

@@ -150,3 +150,26 @@ def test_a_card_without_moduli_has_no_layer_stress_rows():
                             {"bulk_modulus": 70e9, "thermal_expansion": 23.5e-6})
     assert set(out) == {"stress_interface_other_Pa"}
     np.testing.assert_allclose(out["stress_interface_other_Pa"], -3 * 70e9 * 23.5e-6 * (t_int - 404.0))
+
+
+def test_an_unresolved_property_gets_a_one_sided_contribution(tmp_path):
+    """alpha with an uncertainty larger than its value (the MD card's 3e-6 +- 2e-5): value - u is
+    not a material, so the linear contribution is y(value + u) - y(value), which for the
+    constrained stress -3 K alpha dT is exactly -3 K u dT; the Monte Carlo draws are truncated
+    at zero (``draw_positive``) and still run."""
+    doc = json.loads(PAPER.read_text())
+    a = doc["properties"]["thermal_expansion"]["value"]
+    doc["properties"]["thermal_expansion"]["uncertainty"] = 3.0 * a
+    doc["properties"]["bulk_modulus"]["uncertainty"] = 0.1 * doc["properties"]["bulk_modulus"]["value"]
+    card = tmp_path / "unresolved.json"
+    card.write_text(json.dumps(doc))
+    s, _ = _run(tmp_path, {"fdm": str(_bar(tmp_path, nodes=201, dt=0.05)),
+                           "cards": [{"label": "u", "card": str(card)}],
+                           "properties": ["bulk_modulus", "thermal_expansion"], "samples": 50, "seed": 3})
+    res = s["results"]["cards"]["u"]
+    K, dT = doc["properties"]["bulk_modulus"]["value"], T_HOT - T0
+    lin = res["linear"]["thermal_expansion"]
+    assert lin["one_sided"] is True and lin["curvature"] is None
+    assert lin["contribution"]["stress_hot_end_Pa"][0] == pytest.approx(-3.0 * K * 3.0 * a * dT, rel=1e-12)
+    assert res["linear"]["bulk_modulus"]["one_sided"] is False
+    assert res["monte_carlo"]["samples"] == 50

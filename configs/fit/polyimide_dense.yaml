@@ -7,7 +7,7 @@ description: superelastic polyimide, fitted by mdsph fit from reduced ReaxFF pro
 inputs:
   equilibrate: ../../docs/results/md/dense_2x2x2_cycle2
   tensile: ../../runs/tensile/tensile_dense
-  bulk: ../../runs/bulk/bulk_dense
+  bulk: ../../runs/bulk/bulk_dense_5pct        # +5 % volume (2026-12-21, second run; the +2.5 % run: bulk_dense)
   conductivity: ../../runs/conductivity/conductivity_dense
   expansion: ../../runs/expansion/expansion_dense
 density: {tail_fraction: 0.5}          # the last half of cycle 2: the density trend is flat there (README)
@@ -16,7 +16,7 @@ tensile:
   degree: 1        # a line: the stress noise (0.45 GPa per row) dominates, and the quadratic's b has ~4x the error
   min_points: 6
 bulk:
-  window: {lower: 0.0, upper: 0.025, trim_start: 0.05, trim_end: 0.05}
+  window: {lower: 0.0, upper: 0.05, trim_start: 0.05, trim_end: 0.05}     # the whole +5 % run, endpoints trimmed as the paper
   min_points: 6
 expansion:
   length: length
