@@ -122,3 +122,11 @@ def test_3d_p_wave_speed_at_the_ends_of_the_validated_support_range(h_over_dx):
     1 % once the bar is 8 particles wide, and converging."""
     err = abs(measured_speed(3, 31, h_over_dx=h_over_dx) / C - 1.0)
     assert err <= 0.01, err
+
+
+@pytest.mark.parametrize("dim,n,h_over_dx", [(2, 121, 4.0), (3, 31, 3.0)])
+def test_p_wave_speed_up_to_the_largest_accepted_support(dim, n, h_over_dx):
+    """The schema accepts h/dx up to 4 for mechanical scenes: 2D n = 121 -0.33 / -0.50 % at h/dx
+    3 / 4, 3D n = 31 -0.78 % at 3 (measured 2026-12-21, default correction)."""
+    err = abs(measured_speed(dim, n, h_over_dx=h_over_dx) / C - 1.0)
+    assert err <= 0.01, err
