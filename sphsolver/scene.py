@@ -351,7 +351,7 @@ class Numerics(StrictModel):
                                 "paper's plain sums, gradient_correction false, stay as printed): 'particle' (default): "
                                 "each particle's own M_i^-1, held particles the mean of their free neighbours' (right "
                                 "stiffness at free faces: the P-wave front within 1% in 1D/2D/3D; a clamped strip's "
-                                "stress -0.11% in 2D, -0.15% in 3D; +21% per step); 'lattice': one global factor, the "
+                                "stress -0.11% in 2D, -0.15% in 3D; +21-29% per step); 'lattice': one global factor, the "
                                 "moment of a full neighbourhood (exact in the interior, soft at free faces: a 3D bar's "
                                 "front -2.9% at 41 particles, -5.5% at 21); 'none': the plain sum (+2.6% in 2D, +0.8% in "
                                 "1D at h/dx 1.8); docs/tmc-sph.md. true/false are read as 'lattice'/'none' (the earlier "
