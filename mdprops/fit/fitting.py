@@ -282,6 +282,19 @@ def slope_block_jackknife(x, y, degree: int = 1, n_blocks: int = 10) -> tuple[np
     return block_jackknife(lambda k: np.polyfit(x[k], y[k], degree), x.size, n_blocks)
 
 
+#: the instruments of the isotropic fit lag the stress rows by at least this time [s] (the stress
+#: noise is correlated over ~5-10 fs, a barostatted box moves over ~100 fs)
+INSTRUMENT_LAG_S = 2.5e-14
+
+
+def instrument_lag_rows(row_dt_s) -> int:
+    """Rows between a stress row and its instruments: INSTRUMENT_LAG_S in rows of ``row_dt_s``
+    (at least 1; 10 when the row spacing is unknown)."""
+    if not row_dt_s or row_dt_s <= 0:
+        return 10
+    return max(1, int(np.ceil(INSTRUMENT_LAG_S / row_dt_s - 1e-9)))
+
+
 def isotropic_elastic_fit(strain, stress, n_blocks: int = 10, lag: int = 0) -> dict:
     """Isotropic Hooke's law fitted to all three normal components of a box-deformation run:
     sigma_ii(t) = lambda tr eps(t) + 2 mu eps_ii(t) + sigma0_i (i = x, y, z; ``strain`` and

@@ -287,8 +287,7 @@ def _isotropic_cross_check(te: StageInput, seeds) -> Optional[dict]:
             s = np.column_stack([te.data[f"seeds/{n}/stress_xx"], te.data[f"seeds/{n}/stress_yy"],
                                  te.data[f"seeds/{n}/stress_zz"]])
             t = te.data.get(f"seeds/{n}/time")
-            dt = float(np.median(np.diff(t))) if t is not None and len(t) > 1 else None
-            lag = max(1, int(np.ceil(2.5e-14 / dt - 1e-9))) if dt else 10
+            lag = F.instrument_lag_rows(float(np.median(np.diff(t))) if t is not None and len(t) > 1 else None)
             fits[n] = {"ols": F.isotropic_elastic_fit(e, s, JACKKNIFE_BLOCKS),
                        "instrumental": F.isotropic_elastic_fit(e, s, JACKKNIFE_BLOCKS, lag=lag)}
         except (KeyError, F.FitInputError):

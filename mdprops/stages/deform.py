@@ -149,17 +149,12 @@ def _slope_window(x, y, upper):
     return float(analysis.linear_slope(x[sel], y[sel])[0]) if sel.sum() >= 3 else float("nan")
 
 
-#: the instruments of the isotropic fit lag the stress rows by at least this time (the stress
-#: noise is correlated over ~5-10 fs, the barostatted box moves over ~100 fs)
-INSTRUMENT_LAG_S = 2.5e-14
-
-
 def _isotropic_fit(strain, stress, row_dt_s: float) -> Optional[dict]:
     """lambda, mu, K, E, nu of the whole run (``mdprops.fit.fitting.isotropic_elastic_fit``), by
-    OLS and by instrumental variables (strains INSTRUMENT_LAG_S earlier); None where the run is
-    too short for its 10 jackknife blocks."""
-    from ..fit.fitting import FitInputError, isotropic_elastic_fit
-    lag = max(1, int(math.ceil(INSTRUMENT_LAG_S / row_dt_s - 1e-9)))
+    OLS and by instrumental variables (strains ``fitting.INSTRUMENT_LAG_S`` earlier); None where
+    the run is too short for its 10 jackknife blocks."""
+    from ..fit.fitting import FitInputError, instrument_lag_rows, isotropic_elastic_fit
+    lag = instrument_lag_rows(row_dt_s)
     try:
         return {"ols": isotropic_elastic_fit(strain, stress, n_blocks=10),
                 "instrumental": isotropic_elastic_fit(strain, stress, n_blocks=10, lag=lag)}
