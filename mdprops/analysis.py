@@ -149,3 +149,39 @@ def secant_expansion(t: np.ndarray, length: np.ndarray, t0: float) -> np.ndarray
     l0 = float(np.interp(t0, t[order], length[order]))
     with np.errstate(divide="ignore", invalid="ignore"):
         return (length - l0) / (l0 * (t - t0))
+
+
+def statistical_inefficiency(values, window_c: float = 5.0) -> float:
+    """g = 1 + 2 sum_{t>=1} rho(t) of a stationary series (in samples), with Sokal's automatic
+    window: the sum stops at the first lag M >= window_c * tau(M), tau(M) = (1 + 2 sum_{t<=M}
+    rho(t)) / 2. var(mean) = g var(x) / n. Returns 1 for uncorrelated or too-short series
+    (g is at least 1: an anticorrelated series is not credited with a smaller error)."""
+    x = np.asarray(values, float).ravel()
+    n = x.size
+    if n < 4:
+        return 1.0
+    d = x - x.mean()
+    var = float(d @ d) / n
+    if var <= 0.0:
+        return 1.0
+    f = np.fft.rfft(d, 2 * n)                     # zero-padded: the linear, not circular, autocovariance
+    acov = np.fft.irfft(f * np.conj(f))[:n] / np.arange(n, 0, -1)
+    rho = acov / var
+    tau = 0.5
+    for m in range(1, n // 2):
+        tau += rho[m]
+        if m >= window_c * tau:
+            break
+    return float(max(1.0, 2.0 * tau))
+
+
+def mean_with_error(values, window_c: float = 5.0) -> tuple[float, float, float, int]:
+    """(mean, standard error of the mean from the statistical inefficiency g, g, n) of a
+    correlated series: sem = std sqrt(g / n). n_eff = n / g independent samples."""
+    x = np.asarray(values, float).ravel()
+    n = int(x.size)
+    if n == 0:
+        return float("nan"), float("nan"), float("nan"), 0
+    g = statistical_inefficiency(x, window_c)
+    sd = float(x.std(ddof=1)) if n > 1 else 0.0
+    return float(x.mean()), sd * float(np.sqrt(g / n)), g, n

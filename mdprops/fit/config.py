@@ -69,6 +69,9 @@ class ExpansionFit(StrictModel):
     degree: Literal[1, 2] = Field(2, description="polynomial of L(T): 2 (paper; alpha(T) linear in T) or 1 (a "
                                                  "straight line: one alpha for the range, for few and noisy points)")
     min_points: int = Field(4, ge=4, description="fewest points in the window for the L(T) fit")
+    weighted: bool = Field(True, description="weight each point by its standard error (series/<length>_error, "
+                                             "written by the expansion stage since 2026-12-21) where the artefact "
+                                             "has it; the covariance is then scaled by max(1, chi^2/dof)")
 
 
 class SpecificHeat(StrictModel):

@@ -1,8 +1,10 @@
 """Pure fitting functions of the ``fit`` stage (numpy only, no I/O, no config).
 
-Every least-squares fit is ordinary (unweighted) least squares; its covariance is the
-textbook ``s^2 (X^T X)^-1`` with ``s^2 = RSS / (n - p)``, so the standard errors are those
-the fit itself reports. Polynomial coefficients are ordered highest power first
+Least-squares fits are ordinary (unweighted) unless the points come with standard errors
+(``polyfit(..., sigma=...)``, the expansion points): the unweighted covariance is the textbook
+``s^2 (X^T X)^-1`` with ``s^2 = RSS / (n - p)``; the weighted one is ``(X^T W X)^-1`` times the
+Birge factor ``max(1, chi^2 / (n - p))``, so scatter beyond the stated errors widens the result
+and errors larger than the scatter are kept (never narrowed). Polynomial coefficients are ordered highest power first
 (``a, b, c`` of ``a x^2 + b x + c``), as in the paper's Eqs. 5 and L(T).
 """
 from __future__ import annotations
@@ -24,6 +26,14 @@ class PolyFit:
     x: np.ndarray           # the points fitted
     y: np.ndarray
     residuals: np.ndarray   # y - model(x)
+    sigma: np.ndarray | None = None   # the points' standard errors of a weighted fit (None: unweighted)
+
+    @property
+    def chi2_per_dof(self) -> float | None:
+        """chi^2 / dof of a weighted fit (None when unweighted or without a degree of freedom)."""
+        if self.sigma is None or self.dof <= 0:
+            return None
+        return float(np.sum((self.residuals / self.sigma) ** 2) / self.dof)
 
     @property
     def stderr(self) -> np.ndarray:
@@ -60,15 +70,24 @@ class PolyFit:
                 "max_abs_residual": self.max_abs_residual, "r2": self.r2}
 
 
-def polyfit(x, y, degree: int, *, min_points: int | None = None, what: str = "fit") -> PolyFit:
+def polyfit(x, y, degree: int, *, min_points: int | None = None, what: str = "fit",
+            sigma=None) -> PolyFit:
     """Least-squares polynomial of ``degree``; needs at least ``degree + 2`` points (one
-    degree of freedom left for the standard errors) and ``min_points`` when given."""
+    degree of freedom left for the standard errors) and ``min_points`` when given. ``sigma``:
+    the points' standard errors (weights 1/sigma^2; covariance scaled by the Birge factor
+    max(1, chi^2/dof), module docstring)."""
     x = np.asarray(x, dtype=float).ravel()
     y = np.asarray(y, dtype=float).ravel()
     if x.shape != y.shape:
         raise FitInputError(f"{what}: x and y have different lengths ({x.size} vs {y.size})")
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise FitInputError(f"{what}: data hold non-finite values (NaN or inf)")
+    if sigma is not None:
+        sigma = np.asarray(sigma, dtype=float).ravel()
+        if sigma.shape != y.shape:
+            raise FitInputError(f"{what}: {sigma.size} standard errors for {y.size} points")
+        if not np.all(np.isfinite(sigma)) or np.any(sigma <= 0):
+            raise FitInputError(f"{what}: the points' standard errors must be finite and positive")
     p = degree + 1
     need = max(p + 1, min_points or 0)
     if x.size < need:
@@ -82,12 +101,16 @@ def polyfit(x, y, degree: int, *, min_points: int | None = None, what: str = "fi
     sc = float(np.ptp(x)) or 1.0
     t = (x - m) / sc
     T = np.vander(t, p)
-    q, r = np.linalg.qr(T)
+    wgt = np.ones_like(y) if sigma is None else 1.0 / sigma
+    q, r = np.linalg.qr(T * wgt[:, None])
     if np.min(np.abs(np.diag(r))) < 1e-12 * np.max(np.abs(np.diag(r))):
         raise FitInputError(f"{what}: the design matrix is rank deficient")
-    coef_t = np.linalg.solve(r, q.T @ y)
+    coef_t = np.linalg.solve(r, q.T @ (y * wgt))
     resid = y - T @ coef_t
-    s2 = float(resid @ resid) / (x.size - p)
+    if sigma is None:
+        s2 = float(resid @ resid) / (x.size - p)
+    else:
+        s2 = max(1.0, float(np.sum((resid / sigma) ** 2)) / (x.size - p))
     rinv = np.linalg.inv(r)
     cov_t = s2 * (rinv @ rinv.T)
     shift = np.polynomial.Polynomial([-m / sc, 1.0 / sc])
@@ -99,7 +122,7 @@ def polyfit(x, y, degree: int, *, min_points: int | None = None, what: str = "fi
         cj = np.zeros(p)
         cj[:poly.coef.size] = poly.coef
         M[:, j] = cj[::-1]
-    return PolyFit(degree, M @ coef_t, M @ cov_t @ M.T, x, y, resid)
+    return PolyFit(degree, M @ coef_t, M @ cov_t @ M.T, x, y, resid, sigma)
 
 
 def as_quadratic(fit: PolyFit) -> PolyFit:
@@ -112,7 +135,7 @@ def as_quadratic(fit: PolyFit) -> PolyFit:
         raise ValueError(f"as_quadratic: degree {fit.degree}")
     cov = np.zeros((3, 3))
     cov[1:, 1:] = fit.cov
-    return PolyFit(1, np.concatenate([[0.0], fit.coef]), cov, fit.x, fit.y, fit.residuals)
+    return PolyFit(1, np.concatenate([[0.0], fit.coef]), cov, fit.x, fit.y, fit.residuals, fit.sigma)
 
 
 def window_mask(x, lower: float | None = None, upper: float | None = None,

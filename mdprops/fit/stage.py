@@ -76,8 +76,11 @@ def _same_lengths(inp: StageInput, names: list[str]) -> None:
                                 f"they must be one series each")
 
 
-def _read_h5(inp: StageInput, wanted: dict[str, str], groups: tuple[str, ...] = ()) -> None:
-    """Load datasets ``{path: unit}`` of inp.data_path; ``groups`` are listed recursively."""
+def _read_h5(inp: StageInput, wanted: dict[str, str], groups: tuple[str, ...] = (),
+             optional: dict[str, str] | None = None) -> None:
+    """Load datasets ``{path: unit}`` of inp.data_path; ``groups`` are listed recursively;
+    ``optional`` datasets ``{path: unit}`` are loaded where the file has them (older artefacts
+    lack them)."""
     import h5py
 
     where = inp.data_path
@@ -95,6 +98,9 @@ def _read_h5(inp: StageInput, wanted: dict[str, str], groups: tuple[str, ...] = 
                     raise ArtefactError(f"{where}: dataset '{name}' missing (expected the {inp.stage} "
                                         f"layout of docs/artefacts.md)")
                 _take(inp, h5[name], name, unit)
+            for name, unit in (optional or {}).items():
+                if name in h5 and isinstance(h5[name], h5py.Dataset):
+                    _take(inp, h5[name], name, unit)
             for g in groups:
                 if g not in h5 or not isinstance(h5[g], h5py.Group):
                     raise ArtefactError(f"{where}: group '{g}' missing (expected the {inp.stage} layout "
@@ -107,7 +113,7 @@ def _read_h5(inp: StageInput, wanted: dict[str, str], groups: tuple[str, ...] = 
                         for ds in obj:
                             if isinstance(obj[ds], h5py.Dataset):
                                 _take(inp, obj[ds], f"{g}/{sub}/{ds}", None)
-            _same_lengths(inp, [n for n in wanted])
+            _same_lengths(inp, [n for n in wanted] + [n for n in (optional or {}) if n in inp.data])
             for g in groups:
                 for sub in h5[g]:
                     _same_lengths(inp, [k for k in inp.data if k.startswith(f"{g}/{sub}/")])
@@ -177,7 +183,8 @@ def read_inputs(cfg: FitConfig, config_path: str | None) -> dict[str, StageInput
     _read_h5(ins["bulk"], {"average/volumetric_strain": "1", "average/pressure": "Pa"}, groups=("seeds",))
     _read_h5(ins["conductivity"], {"profile/z": "m", "profile/temperature": "K"})
     e = cfg.expansion
-    _read_h5(ins["expansion"], {f"series/{e.temperature}": "K", f"series/{e.length}": "m"})
+    _read_h5(ins["expansion"], {f"series/{e.temperature}": "K", f"series/{e.length}": "m"},
+             optional={f"series/{e.length}_error": "m"})
     res = ins["conductivity"].summary.get("results") or {}
     if "kappa_W_mK" not in res:
         raise ArtefactError(f"{ins['conductivity'].summary_path}: results lack 'kappa_W_mK' (or 'kappa' before "
@@ -295,10 +302,11 @@ def _isotropic_cross_check(te: StageInput, seeds) -> Optional[dict]:
     return fits or None
 
 
-def _fit(x, y, deg, window, min_points, what, key):
+def _fit(x, y, deg, window, min_points, what, key, sigma=None):
     mask = F.window_mask(x, window.lower, window.upper, window.trim_start, window.trim_end)
     try:
-        return F.polyfit(np.asarray(x)[mask], np.asarray(y)[mask], deg, min_points=min_points, what=what), mask
+        return F.polyfit(np.asarray(x)[mask], np.asarray(y)[mask], deg, min_points=min_points, what=what,
+                         sigma=None if sigma is None else np.asarray(sigma)[mask]), mask
     except F.FitInputError as exc:
         raise FitError(f"{exc} (config key '{key}.window' = {window.model_dump()}, '{key}.min_points' = "
                        f"{min_points}; widen the window or supply more data)") from None
@@ -455,10 +463,14 @@ def compute(cfg: FitConfig, ins: dict[str, StageInput]) -> dict:
             raise ArtefactError(f"{ex.data_path}: no reference_temperature (attribute of /series or "
                                 f"results.reference_temperature_K); set expansion.reference_temperature")
         T0 = float(np.asarray(T0).ravel()[0])
+    sL = ex.data.get(f"series/{e.length}_error") if e.weighted else None
+    if sL is not None and not (np.all(np.isfinite(sL)) and np.all(sL > 0)):
+        raise FitError(f"{ex.data_path}: series/{e.length}_error holds non-positive or non-finite standard "
+                       f"errors; set expansion.weighted: false to fit without them")
     lq, lmask = _fit(T, L, e.degree, e.window, e.min_points,
-                     f"{ex.data_path}: L(T) {'quadratic' if e.degree == 2 else 'linear'} fit", "expansion")
+                     f"{ex.data_path}: L(T) {'quadratic' if e.degree == 2 else 'linear'} fit", "expansion", sigma=sL)
     lq = F.as_quadratic(lq)
-    ll, _ = _fit(T, L, 1, e.window, e.min_points, f"{ex.data_path}: L(T) linear fit", "expansion")
+    ll, _ = _fit(T, L, 1, e.window, e.min_points, f"{ex.data_path}: L(T) linear fit", "expansion", sigma=sL)
     if abs(e.alpha_temperature - T0) < 1e-9:
         raise FitError(f"expansion.alpha_temperature = {e.alpha_temperature} K equals T0: alpha needs T != T0")
     alpha = float(F.alpha_secant(lq.coef, e.alpha_temperature, T0))
@@ -587,6 +599,12 @@ def build_card(cfg: FitConfig, ins: dict[str, StageInput], r: dict, config_path:
                                   "reference_temperature": x["T0"], "alpha_temperature": x["T_alpha"],
                                   "alpha": x["alpha"], "alpha_uncertainty": x["alpha_unc"],
                                   "temperature_range": x["T_range"],
+                                  "weighted": lq.sigma is not None,
+                                  "chi2_per_dof": lq.chi2_per_dof,
+                                  "points": {"temperature_K": [float(v) for v in lq.x],
+                                             "length_m": [float(v) for v in lq.y],
+                                             "length_error_m": None if lq.sigma is None else
+                                             [float(v) for v in lq.sigma]},
                                   "linear": {"slope": float(x["linear"].coef[0]),
                                              "intercept": float(x["linear"].coef[1]), "unit": {"slope": "m/K",
                                                                                               "intercept": "m"}}},

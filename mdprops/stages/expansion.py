@@ -6,6 +6,12 @@ T0 + 10, ..., T0 + 100 K (the paper's L(T) fit with alpha(T) secant from T0 repr
 from the T0 state, ramps T0 -> T over ``ramp_steps`` and holds T for ``hold_steps``; its length
 is the mean over the last ``average_fraction`` of the hold. The T0 point itself is the tail
 of the reference run and is the first entry of the series.
+
+Each point's standard error is that of a correlated mean, from the statistical inefficiency of
+the volume rows in its averaging window (``analysis.mean_with_error``; the barostat makes the
+volume oscillate, so neighbouring rows are far from independent), propagated to L = V^(1/3);
+the window's drift (a least-squares trend over five blocks) is recorded beside it, since a
+point whose volume still moves is a transient, not an equilibrium length.
 """
 from __future__ import annotations
 
@@ -47,10 +53,29 @@ def _run(task: ChainSequence):
     return run_sequence(task)
 
 
-def _tail(th: dict, fraction: float) -> dict[str, float]:
+def _tail(th: dict, fraction: float, dt_row_s: float) -> dict[str, float]:
+    """Means and standard errors (``<key>_error``) over the last ``fraction`` of a run's rows,
+    the volume's statistical inefficiency ``g`` (rows), the number of rows and the relative
+    volume drift across the window (``volume_drift``, with its standard error)."""
     out = {}
+    n = max(1, int(round(len(th["Volume"]) * fraction)))
     for k in ("Temp", "Lx", "Ly", "Lz", "Volume"):
-        out[k] = analysis.tail_stats(th[k], fraction)[0]
+        m, se, g, _ = analysis.mean_with_error(np.asarray(th[k], float)[-n:])
+        out[k], out[f"{k}_error"] = m, se
+        if k == "Volume":
+            out["g"] = g
+    out["rows"] = n
+    v = np.asarray(th["Volume"], float)[-n:]
+    nb = 5
+    if v.size >= 3 * nb:
+        blocks = np.array_split(v, nb)
+        times = np.cumsum([0] + [len(b) for b in blocks[:-1]]) * dt_row_s     # block start times [s]
+        tr = analysis.block_trend([b.mean() for b in blocks], times)
+        span = float(times[-1] - times[0])
+        out["volume_drift"] = tr["slope_per_s"] * span / out["Volume"]
+        out["volume_drift_error"] = tr["slope_se_per_s"] * span / out["Volume"]
+    else:
+        out["volume_drift"] = out["volume_drift_error"] = float("nan")
     return out
 
 
@@ -120,9 +145,10 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
         **{f"T_{T:g}": ([p for r in seq.runs for p in chain_pieces(Path(r.workdir), dt)],
                         interval(cfg.trajectory_every, cfg.thermo_every, cfg.ramp_steps + cfg.hold_steps))
            for T, seq in zip(cfg.temperatures_K, tasks)}})
-    rows = [(cfg.reference_temperature_K, _tail(chained_thermo(ref_dir), cfg.average_fraction))]
+    dt_row = cfg.thermo_every * cfg.timestep_s
+    rows = [(cfg.reference_temperature_K, _tail(chained_thermo(ref_dir), cfg.average_fraction, dt_row))]
     for T in cfg.temperatures_K:
-        rows.append((float(T), _tail(chained_thermo(work / f"T_{T:g}" / "hold"), cfg.average_fraction)))
+        rows.append((float(T), _tail(chained_thermo(work / f"T_{T:g}" / "hold"), cfg.average_fraction, dt_row)))
     target = np.array([r[0] for r in rows])
     temp = np.array([r[1]["Temp"] for r in rows])
     from mdprops.thermo_check import check_temperature
@@ -131,15 +157,39 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
         check_temperature([got], float(tgt), f"{config_path}: expansion run at {tgt:g} K (averaged thermo)",
                           smoke=cfg.smoke or state.smoke)
     length = np.array([r[1]["Volume"] ** (1 / 3) for r in rows]) * ANGSTROM
+    # L = V^(1/3): sigma_L = L sigma_V / (3 V)
+    length_err = np.array([r[1]["Volume_error"] / (3.0 * r[1]["Volume"]) for r in rows]) * length
     lx, ly, lz = (np.array([r[1][k] for r in rows]) * ANGSTROM for k in ("Lx", "Ly", "Lz"))
+    lxe, lye, lze = (np.array([r[1][f"{k}_error"] for r in rows]) * ANGSTROM for k in ("Lx", "Ly", "Lz"))
+    temp_err = np.array([r[1]["Temp_error"] for r in rows])
+    g_rows = np.array([r[1]["g"] for r in rows])
+    n_rows = np.array([r[1]["rows"] for r in rows], dtype=np.int64)
+    drift = np.array([r[1]["volume_drift"] for r in rows])
+    drift_err = np.array([r[1]["volume_drift_error"] for r in rows])
     write_h5(Path(out_dir) / "data.h5", {
         "/series/target_temperature": (target, "K"), "/series/temperature": (temp, "K"),
+        "/series/temperature_error": (temp_err, "K"),
         "/series/length": (length, "m"), "/series/length_x": (lx, "m"), "/series/length_y": (ly, "m"),
-        "/series/length_z": (lz, "m")},
-        attrs={"/series": {"reference_temperature": cfg.reference_temperature_K, "pressure": cfg.pressure_Pa}})
-    alpha_lin = float(np.polyfit(temp, length, 1)[0] / length[0]) if len(rows) >= 2 and np.ptp(temp) > 0 else float("nan")
+        "/series/length_z": (lz, "m"), "/series/length_error": (length_err, "m"),
+        "/series/length_x_error": (lxe, "m"), "/series/length_y_error": (lye, "m"),
+        "/series/length_z_error": (lze, "m"), "/series/volume_statistical_inefficiency": (g_rows, "rows"),
+        "/series/rows_averaged": (n_rows, "1"), "/series/volume_drift": (drift, "1"),
+        "/series/volume_drift_error": (drift_err, "1")},
+        attrs={"/series": {"reference_temperature": cfg.reference_temperature_K, "pressure": cfg.pressure_Pa,
+                           "error_method": "standard error of the mean from the statistical inefficiency "
+                                           "of the volume rows (Sokal window), propagated to V^(1/3)",
+                           "drift_method": "least-squares trend of five block means across the averaging "
+                                           "window, relative to the mean volume"}})
+    alpha_lin = alpha_lin_err = float("nan")
+    if len(rows) >= 3 and np.ptp(temp) > 0 and np.all(length_err > 0):
+        from ..fit.fitting import polyfit
+
+        lf = polyfit(temp, length, 1, sigma=length_err, what="L(T) linear")
+        alpha_lin, alpha_lin_err = float(lf.coef[0] / length[0]), float(lf.stderr[0] / length[0])
+    elif len(rows) >= 2 and np.ptp(temp) > 0:
+        alpha_lin = float(np.polyfit(temp, length, 1)[0] / length[0])
     fig, ax = figure()
-    ax.plot(temp, length * 1e10, "o")
+    ax.errorbar(temp, length * 1e10, yerr=length_err * 1e10, xerr=temp_err, fmt="o", capsize=3)
     ax.set_xlabel("temperature (K)")
     ax.set_ylabel("box length (A)")
     ax.set_title(f"{cfg.name}: linear alpha ~ {alpha_lin:.3g} /K")
@@ -149,6 +199,12 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
     results = {"n_atoms": n, "timestep_s": cfg.timestep_s, "smoke": cfg.smoke or state.smoke,
                "force_field": ff.describe(), "reference_temperature_K": cfg.reference_temperature_K,
                "n_points": len(rows), "pressure_Pa": cfg.pressure_Pa,
-               "alpha_linear_per_K": alpha_lin, "threads": threads, "workers": workers, "trajectories": traj,
+               "alpha_linear_per_K": alpha_lin, "alpha_linear_error_per_K": alpha_lin_err,
+               "points": [{"target_temperature_K": float(a), "temperature_K": float(b), "temperature_error_K": float(c),
+                           "length_m": float(d), "length_error_m": float(e), "volume_statistical_inefficiency_rows": float(f),
+                           "rows_averaged": int(g), "volume_drift": float(h), "volume_drift_error": float(i)}
+                          for a, b, c, d, e, f, g, h, i in zip(target, temp, temp_err, length, length_err, g_rows,
+                                                               n_rows, drift, drift_err)],
+               "threads": threads, "workers": workers, "trajectories": traj,
                "katom_steps_per_s": n * steps / wall / 1e3 if wall > 1e-3 else None}
     return {"results": results, "files": [Path(out_dir) / "data.h5", plot, *traj_files], "inputs": state.inputs()}

@@ -178,3 +178,36 @@ def test_instrumental_isotropic_fit_removes_the_barostat_feedback_bias():
     assert abs(iv["shear_modulus_Pa"] - mu) < 3 * iv["shear_modulus_Pa_stderr"], iv
     assert abs(ols["shear_modulus_Pa"] - mu) > 3 * ols["shear_modulus_Pa_stderr"], ols
     assert iv["instrument_lag_rows"] == 20 and "instrumental" in iv["model"]
+
+
+def test_weighted_polyfit_coverage_and_birge_factor():
+    """Weighted fit of five heteroscedastic points (the expansion stage's L(T)): over 400 seeded
+    replicas with the true errors the 2-sigma intervals of the slope cover ~95 % (bounds as
+    above; with only 3 dof the Birge factor max(1, chi^2/dof) makes them a little wider, so
+    the upper bound is 0.995). With errors understated 10x the factor restores intervals of
+    the right width; with errors overstated 10x it leaves them wide (never narrows)."""
+    rng = np.random.default_rng(5)
+    x = np.array([300.0, 350.0, 400.0, 450.0, 500.0])
+    true = np.array([3.4e-9 * 4.7e-5, 3.36e-9])
+    sig = np.array([1.0, 2.0, 1.0, 3.0, 1.5]) * 1.5e-12
+    hits, slopes, se_true, se_small, se_big = 0, [], [], [], []
+    n = 400
+    for _ in range(n):
+        y = np.polyval(true, x) + rng.normal(0, 1, x.size) * sig
+        f = F.polyfit(x, y, 1, sigma=sig)
+        hits += abs(f.coef[0] - true[0]) <= 2 * f.stderr[0]
+        slopes.append(f.coef[0])
+        se_true.append(f.stderr[0])
+        se_small.append(F.polyfit(x, y, 1, sigma=sig / 10).stderr[0])
+        se_big.append(F.polyfit(x, y, 1, sigma=sig * 10).stderr[0])
+    c_np, cov_np = np.polyfit(x, y, 1, w=1 / sig, cov="unscaled")
+    np.testing.assert_allclose(f.coef, c_np, rtol=1e-9)
+    np.testing.assert_allclose(f.cov, cov_np * max(1.0, f.chi2_per_dof), rtol=1e-6)
+    assert 0.91 < hits / n < 0.995, hits / n
+    spread = float(np.std(slopes))
+    analytic = float(np.sqrt(cov_np[0, 0]))
+    assert spread == pytest.approx(analytic, rel=0.1)                 # the weighted fit's own scatter
+    assert np.median(se_small) == pytest.approx(spread, rel=0.3)       # understated errors: restored
+    assert np.median(se_big) == pytest.approx(10 * analytic, rel=1e-6)  # overstated: kept, not narrowed
+    with pytest.raises(F.FitInputError, match="standard errors"):
+        F.polyfit(x, y, 1, sigma=np.zeros(5))

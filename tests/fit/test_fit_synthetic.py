@@ -140,3 +140,36 @@ def test_card_provenance_files_and_flags(fitted):
             assert "unit" in h5[name].attrs, name
     props = read_card(out / "card.json")
     assert props["stress_strain"]["b"] == c["stress_strain"]["b"]
+
+
+def test_weighted_length_fit_uses_the_points_standard_errors(tmp_path):
+    """Points with their own standard errors (series/length_error, heteroscedastic: the middle
+    points 5x noisier): the L(T) fit weights them by 1/sigma^2, and alpha's uncertainty is the
+    delta method on (X^T W X)^-1 times the Birge factor max(1, chi^2/dof), computed here with
+    numpy's weighted polyfit (independent of mdprops.fit.fitting). ``expansion.weighted: false``
+    gives the ordinary fit back."""
+    errs = tuple(2e-13 * (5.0 if 330 <= t <= 380 else 1.0) for t in SYN.temperatures)
+    syn = Synthetic(seed=99, length_errors=errs)
+    dirs, cfg = make_inputs(tmp_path / "w", syn)
+    r = run_mdsph("fit", cfg, "--out", tmp_path / "w" / "out", "--quiet")
+    assert r.returncode == 0, r.stderr + r.stdout
+    c = card(tmp_path / "w" / "out")
+    tx = c["thermal_expansion_fit"]
+    with h5py.File(dirs["expansion"] / "data.h5") as h5:
+        T, L = h5["series/temperature"][()], h5["series/length"][()]
+    sig = np.asarray(errs)
+    coef, cov = np.polyfit(T, L, 2, w=1 / sig, cov="unscaled")
+    chi2 = float(np.sum(((L - np.polyval(coef, T)) / sig) ** 2)) / (T.size - 3)
+    assert tx["weighted"] is True and tx["chi2_per_dof"] == pytest.approx(chi2, rel=1e-6)
+    assert [tx["a"], tx["b"], tx["c"]] == pytest.approx(list(coef), rel=1e-6)
+    se = F.alpha_secant_uncertainty(coef, cov * max(1.0, chi2), PAPER_ALPHA_TEMPERATURE, 300.0)
+    assert c["properties"]["thermal_expansion"]["uncertainty"] == pytest.approx(se, rel=1e-6)
+    _within(c["properties"]["thermal_expansion"]["value"],
+            float(F.alpha_secant(SYN.length_coef, PAPER_ALPHA_TEMPERATURE, 300.0)), se)
+    # unweighted on request: numpy's ordinary fit
+    cfg.write_text(cfg.read_text() + "expansion: {weighted: false}\n")
+    r = run_mdsph("fit", cfg, "--out", tmp_path / "w" / "out2", "--quiet")
+    assert r.returncode == 0, r.stderr + r.stdout
+    tx2 = card(tmp_path / "w" / "out2")["thermal_expansion_fit"]
+    assert tx2["weighted"] is False and tx2["chi2_per_dof"] is None
+    assert [tx2["a"], tx2["b"], tx2["c"]] == pytest.approx(list(np.polyfit(T, L, 2)), rel=1e-6)

@@ -98,3 +98,30 @@ def test_block_trend_flags_a_transient_and_passes_a_steady_series():
     st = analysis.block_trend(steady, t)
     assert not st["significant"] and abs(st["drift"]) < 0.05
     assert analysis.block_trend([0.3, 0.31], t[:2])["significant"] is None   # too few blocks
+
+
+def test_statistical_inefficiency_of_correlated_series():
+    """AR(1) series x_t = phi x_(t-1) + e_t have g = (1 + phi)/(1 - phi) exactly and a standard
+    error of the mean sqrt(var(x) g / n). Over 400 replicas of 4000 samples: the mean g within
+    10 % of the exact one (Sokal's window truncates a few % of the tail), the mean stated
+    error within 10 % of the exact error, and the replicas' own scatter of the mean within 15 %
+    of it (400 replicas know a standard deviation to 3.5 %)."""
+    from scipy.signal import lfilter
+
+    rng = np.random.default_rng(3)
+    n, reps = 4000, 400
+    for phi in (0.0, 0.8, 0.95):
+        g_exact = (1 + phi) / (1 - phi)
+        se_exact = np.sqrt(g_exact / (1 - phi ** 2) / n)
+        gs, ses, means = [], [], []
+        for _ in range(reps):
+            e = rng.normal(size=n)
+            x = lfilter([1.0], [1.0, -phi], e, zi=[phi * rng.normal() / np.sqrt(1 - phi ** 2)])[0]
+            m, se, g, k = analysis.mean_with_error(x)
+            assert k == n
+            gs.append(g), ses.append(se), means.append(m)
+        assert np.mean(gs) == pytest.approx(g_exact, rel=0.1)
+        assert np.mean(ses) == pytest.approx(se_exact, rel=0.1)
+        assert np.std(means) == pytest.approx(se_exact, rel=0.15)
+    assert analysis.statistical_inefficiency(np.ones(10)) == 1.0
+    assert analysis.statistical_inefficiency([1.0, 2.0]) == 1.0

@@ -109,16 +109,28 @@ def test_dilute_gas_expansion_follows_equation_of_state(tmp_path):
     with h5py.File(tmp_path / "x" / "data.h5") as h5:
         T, L = h5["/series/temperature"][:], h5["/series/length"][:]
         target = h5["/series/target_temperature"][:]
+        L_err = h5["/series/length_error"][:]
+        g = h5["/series/volume_statistical_inefficiency"][:]
     assert target.tolist() == [239.6, 299.5, 359.4]
     assert np.allclose(T, target, rtol=0.02)
-    for t, l in zip(T, L):
+    z = []
+    for t, l, e in zip(T, L, L_err):
         v0 = (N + 1) * KB * t / P
         b2 = ljref.second_virial(t * KB / EPS, 2.5) * SIG ** 3
         v = v0 * (1 + b2 * N / v0)
         assert l == pytest.approx(v ** (1 / 3), rel=6e-3)
+        z.append((l - v ** (1 / 3)) / e)
+    # each point's standard error (statistical inefficiency of the volume rows) describes its
+    # distance from the exact length: 4 sigma, and not a vanishing error (the barostat's
+    # correlation makes g > 1; an error that ignored it would be ~sqrt(g) too small)
+    assert np.all(g > 1.0)
+    assert np.all(np.abs(z) < 4.0), z
+    assert np.all(L_err / L > 2e-4) and np.all(L_err / L < 6e-3)
     # and the ideal-gas expansion coefficient 1/(3T) at T0 follows (secant over 60 K: 5% band)
     alpha = s["results"]["alpha_linear_per_K"]
     assert alpha == pytest.approx(1 / (3 * 239.6), rel=0.15)
+    assert 0 < s["results"]["alpha_linear_error_per_K"] < 0.15 * alpha
+
 
 
 def test_lj_liquid_muller_plathe_conductivity(tmp_path):

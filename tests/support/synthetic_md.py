@@ -47,6 +47,9 @@ class Synthetic:
     temperatures: tuple = tuple(float(t) for t in range(310, 401, 10))
     temperature_noise: float = 0.3       # K, measured mean T around the target
     length_noise: float = 2e-13          # m (0.002 Angstrom)
+    # per-point noise [m] instead of length_noise; also written as series/length_error (the
+    # standard errors the expansion stage records since 2026-12-21); None: no error dataset
+    length_errors: tuple | None = None
     # density / conductivity
     density: float = 1360.0
     density_noise: float = 5.0
@@ -212,7 +215,8 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
     # expansion -------------------------------------------------------------------------
     tt = np.asarray(syn.temperatures, dtype=float)
     tm = tt + rng.normal(0, syn.temperature_noise, tt.size)
-    L = syn.length(tm) + rng.normal(0, syn.length_noise, tt.size)
+    sL = np.full(tt.size, syn.length_noise) if syn.length_errors is None else np.asarray(syn.length_errors, float)
+    L = syn.length(tm) + rng.normal(0, 1, tt.size) * sL
     with atomic_path(dirs["expansion"] / "data.h5") as tmp, h5py.File(tmp, "w") as h5:
         g = h5.create_group("series")
         g.attrs["reference_temperature"] = syn.reference_temperature
@@ -220,6 +224,8 @@ def write_all(root: Path | str, syn: Synthetic | None = None) -> dict[str, Path]
         _ds(g, "temperature", tm, "K")
         for name in ("length", "length_x", "length_y", "length_z"):
             _ds(g, name, L, "m")
+            if syn.length_errors is not None:
+                _ds(g, f"{name}_error", sL, "m")
     _finish(dirs["expansion"], "expansion", syn,
             {"reference_temperature_K": syn.reference_temperature, "n_points": int(tt.size)}, inputs=state)
     return dirs
