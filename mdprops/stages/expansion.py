@@ -5,7 +5,9 @@ T0 + 10, ..., T0 + 100 K (the paper's L(T) fit with alpha(T) secant from T0 repr
 4.72e-5 /K only for targets above T0); ``temperatures_K`` is a free list. Each target run starts
 from the T0 state, ramps T0 -> T over ``ramp_steps`` and holds T for ``hold_steps``; its length
 is the mean over the last ``average_fraction`` of the hold. The T0 point itself is the tail
-of the reference run and is the first entry of the series.
+of the reference run and is the first entry of the series -- or, with ``reference_in_series:
+false``, a target at T0 like the others (same ramp + hold history from the reference's end),
+which cancels a structural drift common to all points.
 
 Each point's standard error is that of a correlated mean, from the statistical inefficiency of
 the volume rows in its averaging window (``analysis.mean_with_error``; the barostat makes the
@@ -47,6 +49,12 @@ class ExpansionConfig(StageBase):
     pdamp_s: float = Field(1e-13, gt=0)
     couple: Literal["iso", "aniso"] = "iso"
     seed: int = Field(2024, description="velocity seed of the reference run")
+    reference_in_series: bool = Field(
+        True, description="the T0 point of the series is the tail of the reference run (true, the paper's "
+                          "reading) or comes from the targets only (false: list T0 itself among "
+                          "temperatures_K, so every point has the same history -- ramp + hold from the "
+                          "reference's end -- and a structural drift common to all points cancels in "
+                          "L(T) - L(T0)); the reference tail is then reported beside the series")
 
 
 def _run(task: ChainSequence):
@@ -146,7 +154,8 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
                         interval(cfg.trajectory_every, cfg.thermo_every, cfg.ramp_steps + cfg.hold_steps))
            for T, seq in zip(cfg.temperatures_K, tasks)}})
     dt_row = cfg.thermo_every * cfg.timestep_s
-    rows = [(cfg.reference_temperature_K, _tail(chained_thermo(ref_dir), cfg.average_fraction, dt_row))]
+    ref_row = (cfg.reference_temperature_K, _tail(chained_thermo(ref_dir), cfg.average_fraction, dt_row))
+    rows = [ref_row] if cfg.reference_in_series else []
     for T in cfg.temperatures_K:
         rows.append((float(T), _tail(chained_thermo(work / f"T_{T:g}" / "hold"), cfg.average_fraction, dt_row)))
     target = np.array([r[0] for r in rows])
@@ -176,6 +185,7 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
         "/series/rows_averaged": (n_rows, "1"), "/series/volume_drift": (drift, "1"),
         "/series/volume_drift_error": (drift_err, "1")},
         attrs={"/series": {"reference_temperature": cfg.reference_temperature_K, "pressure": cfg.pressure_Pa,
+                           "reference_in_series": cfg.reference_in_series,
                            "error_method": "standard error of the mean from the statistical inefficiency "
                                            "of the volume rows (Sokal window), propagated to V^(1/3)",
                            "drift_method": "least-squares trend of five block means across the averaging "
@@ -185,9 +195,11 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
         from ..fit.fitting import polyfit
 
         lf = polyfit(temp, length, 1, sigma=length_err, what="L(T) linear")
-        alpha_lin, alpha_lin_err = float(lf.coef[0] / length[0]), float(lf.stderr[0] / length[0])
+        L0 = float(lf(cfg.reference_temperature_K))
+        alpha_lin, alpha_lin_err = float(lf.coef[0] / L0), float(lf.stderr[0] / L0)
     elif len(rows) >= 2 and np.ptp(temp) > 0:
-        alpha_lin = float(np.polyfit(temp, length, 1)[0] / length[0])
+        c = np.polyfit(temp, length, 1)
+        alpha_lin = float(c[0] / np.polyval(c, cfg.reference_temperature_K))
     fig, ax = figure()
     ax.errorbar(temp, length * 1e10, yerr=length_err * 1e10, xerr=temp_err, fmt="o", capsize=3)
     ax.set_xlabel("temperature (K)")
@@ -199,6 +211,13 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
     results = {"n_atoms": n, "timestep_s": cfg.timestep_s, "smoke": cfg.smoke or state.smoke,
                "force_field": ff.describe(), "reference_temperature_K": cfg.reference_temperature_K,
                "n_points": len(rows), "pressure_Pa": cfg.pressure_Pa,
+               "reference_in_series": cfg.reference_in_series,
+               "reference_tail": {"temperature_K": float(ref_row[1]["Temp"]),
+                                  "length_m": float(ref_row[1]["Volume"] ** (1 / 3) * ANGSTROM),
+                                  "length_error_m": float(ref_row[1]["Volume_error"] / (3.0 * ref_row[1]["Volume"])
+                                                          * ref_row[1]["Volume"] ** (1 / 3) * ANGSTROM),
+                                  "volume_drift": float(ref_row[1]["volume_drift"]),
+                                  "volume_drift_error": float(ref_row[1]["volume_drift_error"])},
                "alpha_linear_per_K": alpha_lin, "alpha_linear_error_per_K": alpha_lin_err,
                "points": [{"target_temperature_K": float(a), "temperature_K": float(b), "temperature_error_K": float(c),
                            "length_m": float(d), "length_error_m": float(e), "volume_statistical_inefficiency_rows": float(f),

@@ -133,6 +133,32 @@ def test_dilute_gas_expansion_follows_equation_of_state(tmp_path):
 
 
 
+def test_gas_expansion_with_T0_as_a_target(tmp_path):
+    """``reference_in_series: false``: T0 is one of the targets (ramp + hold from the reference's
+    end, the same history as the others) and the series holds the targets only, in config order;
+    the reference tail is reported beside it. The same equation of state as above must hold at
+    every point within 4 of its own standard errors (and 0.6 %), and alpha within 15 % of the
+    ideal gas's 1/(3 T0)."""
+    run_stage("equilibrate", LJ / "gas_equilibrate.yaml", tmp_path / "eq")
+    s = run_stage("expansion", LJ / "gas_expansion.yaml", tmp_path / "x", f"input={tmp_path / 'eq'}",
+                  "reference_in_series=false", "temperatures_K=[299.5, 239.6, 359.4]", "reference_steps=5000")
+    P, N = 8.3894e5, 1000
+    with h5py.File(tmp_path / "x" / "data.h5") as h5:
+        T, L, L_err = h5["/series/temperature"][:], h5["/series/length"][:], h5["/series/length_error"][:]
+        assert h5["/series/target_temperature"][:].tolist() == [299.5, 239.6, 359.4]
+        assert not h5["/series"].attrs["reference_in_series"]
+    for t, l, e in zip(T, L, L_err):
+        v = (N + 1) * KB * t / P
+        v *= 1 + ljref.second_virial(t * KB / EPS, 2.5) * SIG ** 3 * N / v
+        assert l == pytest.approx(v ** (1 / 3), rel=6e-3)
+        assert abs(l - v ** (1 / 3)) < 4 * e
+    r = s["results"]
+    assert r["n_points"] == 3 and r["reference_in_series"] is False
+    assert r["reference_tail"]["temperature_K"] == pytest.approx(239.6, rel=0.02)
+    assert r["reference_tail"]["length_error_m"] > 0
+    assert r["alpha_linear_per_K"] == pytest.approx(1 / (3 * 239.6), rel=0.15)
+
+
 def test_lj_liquid_muller_plathe_conductivity(tmp_path):
     """Muller-Plathe rNEMD on the LJ liquid at rho* = 0.6, T* = 1.35, rc = 2.5 (the state of LAMMPS
     examples/KAPPA, whose methods give kappa* ~ 3.3), after the paper's NPT equilibration
