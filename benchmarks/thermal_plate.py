@@ -13,7 +13,8 @@ Reports wall time, particle-steps/s and the midline max error vs the analytical 
     20 steps per output); one warm-up run each first (numba cache, page cache);
   * the LAMMPS executable (``lmp`` of the wheel, 1 rank) on the same plate at its largest
     stable step 1/14 s (stability limit 0.0737 s), writing the temperatures at 10/100/300/500 s
-    (``write_dump``), its start-up included.
+    (``write_dump``), its start-up included;
+  * the floor of an mdsph process: ``python -c "import cli.main, sphsolver.simulate"``.
 
     .venv/bin/python benchmarks/thermal_plate.py --repeats 5 --json runs/benchmarks/thermal_plate.json
     .venv/bin/python benchmarks/thermal_plate.py --whole-process --repeats 3
@@ -186,7 +187,11 @@ def whole_process(repeats: int, out: Path) -> dict:
             (mdsph_cmd("mdsph"), {"cwd": ROOT}, "mdsph"),
             "mdsph simulate (whole process, time.integrator=implicit: Crank-Nicolson, 20 steps per output)":
             (mdsph_cmd("mdsph_implicit", "time.integrator=implicit"), {"cwd": ROOT}, "mdsph_implicit"),
-            "LAMMPS lmp (whole process, dt 1/14 s)": (lammps_cmd, {"cwd": out, "env": env}, None)}
+            "LAMMPS lmp (whole process, dt 1/14 s)": (lammps_cmd, {"cwd": out, "env": env}, None),
+            # the floor of any mdsph simulate process: the interpreter and the modules the command
+            # and the heat driver import (numpy, numba, scipy.sparse/spatial, h5py, meshio, pydantic, typer)
+            "floor: python -c 'import cli.main, sphsolver.simulate' (no run)":
+            ([str(ROOT / ".venv" / "bin" / "python"), "-c", "import cli.main, sphsolver.simulate"], {"cwd": ROOT}, None)}
     for cmd, kw, _ in rows.values():          # warm: numba cache, page cache
         subprocess.run(cmd, check=True, **kw)
     res = {name: [] for name in rows}

@@ -9,7 +9,7 @@ inputs:
   tensile: ../../runs/tensile/tensile_dense_5pct   # 5 % uniaxial stress (2026-12-21, second run; the 3 % run: tensile_dense)
   bulk: ../../runs/bulk/bulk_dense_5pct        # +5 % volume (2026-12-21, second run; the +2.5 % run: bulk_dense)
   conductivity: ../../runs/conductivity/conductivity_dense
-  expansion: ../../runs/expansion/expansion_dense
+  expansion: ../../runs/expansion/expansion_dense_500K   # 300-500 K, T0 among the targets (2026-12-21, third session; the 300-400 K run: expansion_dense)
 density: {tail_fraction: 0.5}          # the last half of cycle 2: the density trend is flat there (README)
 tensile:
   window: {lower: 0.0, upper: 0.05, trim_start: 0.0, trim_end: 0.0}    # the whole 0-5 % run (as the paper's 0-5 %)
@@ -23,7 +23,7 @@ expansion:
   temperature: temperature
   reference_temperature: 300.0
   alpha_temperature: 389.0
-  degree: 1        # one alpha over 300-400 K: 4 noisy points (0.25 ps averages) do not resolve a curvature
+  degree: 2        # the paper's quadratic: over 300-500 K the curvature is resolved (a = 2.8 standard errors; weighted line chi^2/dof 4.0, p 0.02; quadratic 0.05)
   min_points: 4
 specific_heat: {value: 1090.0, uncertainty: null, source: "paper, Sec. 5 (1090 J/kgK); not computed by MD"}
 reference_card: ../materials/polyimide_paper.json

@@ -73,13 +73,17 @@ def length_temperature(path: Path, r: dict, ins: dict) -> Path:
     x = r["expansion"]
     q, lin = x["fit"], x["linear"]
     fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
-    ax.plot(q.x, q.y * 1e10, "ko", ms=4, label="MD")
+    if q.sigma is not None:
+        ax.errorbar(q.x, q.y * 1e10, yerr=q.sigma * 1e10, fmt="ko", ms=4, capsize=3, label="MD (+- standard error)")
+    else:
+        ax.plot(q.x, q.y * 1e10, "ko", ms=4, label="MD")
     ts = np.linspace(q.x.min(), q.x.max(), 200)
     ax.plot(ts, lin(ts) * 1e10, "b--", label="linear fit")
-    ax.plot(ts, q(ts) * 1e10, "r-", label="quadratic fit")
+    if q.degree == 2:
+        ax.plot(ts, q(ts) * 1e10, "r-", label="quadratic fit")
     ax.set_xlabel("T [K]")
     ax.set_ylabel(r"L [$\AA$]")
-    ax.set_title(f"alpha({x['T_alpha']:g} K; T0 = {x['T0']:g} K) = {x['alpha']:.4g} /K")
+    ax.set_title(f"alpha({x['T_alpha']:g} K; T0 = {x['T0']:g} K) = {x['alpha']:.4g} +- {x['alpha_unc']:.2g} /K")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)
