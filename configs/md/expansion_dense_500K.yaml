@@ -8,8 +8,8 @@
 # * the signal is widened from 100 K to 200 K (T0, T0 + 50, + 100, + 200 K); the
 #   insulation plate's polyimide spans 300-500 K, and 500 K is the paper's own equilibration
 #   temperature, at which its network is stable;
-# * T0 = 300 K is itself a target (reference_in_series: false): the reference run's L rose in
-#   density by 1.7 % over its 4,000 steps (a structural drift at 300 K / 1 atm, seen when this run
+# * T0 = 300 K is itself a target (reference_in_series: false): the reference run gained
+#   1.7 % of density over its 4,000 steps (a structural drift at 300 K / 1 atm, seen when this run
 #   started), so every point of the series has the same history (1,000-step ramp + 5,000-step
 #   hold from the reference's end) and a drift common to all cancels in L(T) - L(T0); the
 #   reference tail is reported beside the series (its offset from the T0 target measures the drift);
