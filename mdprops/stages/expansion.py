@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Literal, Optional
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from .. import analysis, scripts
 from ..chain import ChainSequence, ChainedRun, chained_thermo, checkpoint_interval, run_sequence
@@ -56,6 +56,14 @@ class ExpansionConfig(StageBase):
                           "reference's end -- and a structural drift common to all points cancels in "
                           "L(T) - L(T0)); the reference tail is then reported beside the series")
 
+    @model_validator(mode="after")
+    def _check(self):
+        if not self.reference_in_series and not any(abs(t - self.reference_temperature_K) < 1e-9
+                                                    for t in self.temperatures_K):
+            raise ValueError(f"[key temperatures_K] reference_in_series is false, so temperatures_K must list the reference "
+                             f"temperature {self.reference_temperature_K:g} K itself (the T0 point of the series)")
+        return self
+
 
 def _run(task: ChainSequence):
     return run_sequence(task)
@@ -63,8 +71,9 @@ def _run(task: ChainSequence):
 
 def _tail(th: dict, fraction: float, dt_row_s: float) -> dict[str, float]:
     """Means and standard errors (``<key>_error``) over the last ``fraction`` of a run's rows,
-    the volume's statistical inefficiency ``g`` (rows), the number of rows and the relative
-    volume drift across the window (``volume_drift``, with its standard error)."""
+    the cube length ``L`` = V^(1/3) [A] with ``L_error`` = L sigma_V / (3 V), the volume's
+    statistical inefficiency ``g`` (rows), the number of rows and the relative volume drift
+    across the window (``volume_drift``, with its standard error)."""
     out = {}
     n = max(1, int(round(len(th["Volume"]) * fraction)))
     for k in ("Temp", "Lx", "Ly", "Lz", "Volume"):
@@ -72,6 +81,8 @@ def _tail(th: dict, fraction: float, dt_row_s: float) -> dict[str, float]:
         out[k], out[f"{k}_error"] = m, se
         if k == "Volume":
             out["g"] = g
+    out["L"] = out["Volume"] ** (1 / 3)
+    out["L_error"] = out["L"] * out["Volume_error"] / (3.0 * out["Volume"])
     out["rows"] = n
     v = np.asarray(th["Volume"], float)[-n:]
     nb = 5
@@ -165,9 +176,8 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
     for tgt, got in zip(target, temp):
         check_temperature([got], float(tgt), f"{config_path}: expansion run at {tgt:g} K (averaged thermo)",
                           smoke=cfg.smoke or state.smoke)
-    length = np.array([r[1]["Volume"] ** (1 / 3) for r in rows]) * ANGSTROM
-    # L = V^(1/3): sigma_L = L sigma_V / (3 V)
-    length_err = np.array([r[1]["Volume_error"] / (3.0 * r[1]["Volume"]) for r in rows]) * length
+    length = np.array([r[1]["L"] for r in rows]) * ANGSTROM
+    length_err = np.array([r[1]["L_error"] for r in rows]) * ANGSTROM
     lx, ly, lz = (np.array([r[1][k] for r in rows]) * ANGSTROM for k in ("Lx", "Ly", "Lz"))
     lxe, lye, lze = (np.array([r[1][f"{k}_error"] for r in rows]) * ANGSTROM for k in ("Lx", "Ly", "Lz"))
     temp_err = np.array([r[1]["Temp_error"] for r in rows])
@@ -213,9 +223,8 @@ def run_expansion(cfg: ExpansionConfig, out_dir: Path, *, quiet: bool = False, f
                "n_points": len(rows), "pressure_Pa": cfg.pressure_Pa,
                "reference_in_series": cfg.reference_in_series,
                "reference_tail": {"temperature_K": float(ref_row[1]["Temp"]),
-                                  "length_m": float(ref_row[1]["Volume"] ** (1 / 3) * ANGSTROM),
-                                  "length_error_m": float(ref_row[1]["Volume_error"] / (3.0 * ref_row[1]["Volume"])
-                                                          * ref_row[1]["Volume"] ** (1 / 3) * ANGSTROM),
+                                  "length_m": float(ref_row[1]["L"] * ANGSTROM),
+                                  "length_error_m": float(ref_row[1]["L_error"] * ANGSTROM),
                                   "volume_drift": float(ref_row[1]["volume_drift"]),
                                   "volume_drift_error": float(ref_row[1]["volume_drift_error"])},
                "alpha_linear_per_K": alpha_lin, "alpha_linear_error_per_K": alpha_lin_err,

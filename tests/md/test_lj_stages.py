@@ -10,7 +10,7 @@ import pytest
 
 from support import ljref
 
-from .conftest import CONFIGS, run_stage
+from .conftest import CONFIGS, mdsph, run_stage
 
 EPS, SIG, KB = 1.654e-21, 3.405e-10, 1.380649e-23
 MASS = 39.948e-3 / 6.02214076e23
@@ -370,3 +370,14 @@ def test_fcc_uniaxial_stress_nose_hoover_runs(fcc):
     _, nu0 = ljref.uniaxial_stress_moduli(*ljref.cubic_elastic_constants(a, 2.5))
     assert r["poisson_ratio"] == pytest.approx(nu0, rel=0.15)
     assert abs(r["lateral_pressure_mean_Pa"]) < 2e-3 * r["youngs_modulus_Pa"] * r["max_strain"]
+
+
+def test_reference_in_series_false_needs_T0_among_the_targets(tmp_path):
+    """Without T0 among the targets the series would have no T0 point: one message naming the
+    file and the key, exit 2, nothing written (checked before any MD runs)."""
+    out = tmp_path / "x"
+    msg = mdsph("expansion", LJ / "gas_expansion.yaml", "--out", out, "--quiet",
+                "--set", "reference_in_series=false", expect=2)
+    assert "gas_expansion.yaml" in msg and "key 'temperatures_K'" in msg
+    assert "temperatures_K must list the reference temperature 239.6 K" in msg
+    assert "Traceback" not in msg and not out.exists()
