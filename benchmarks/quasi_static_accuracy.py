@@ -5,9 +5,9 @@ peak) and cost, for a set of variants (docs/speed-accuracy.md).
         --dx 0.01 --end 2.0 --outputs 0.5 1.0 2.0 --out runs/bench/qs_accuracy \
         --reference "dynamic inertia 1" --variants "dynamic inertia 1e4" "quasi_static dT 2"
 
-A variant is "dynamic inertia S" (time.mechanics dynamic, numerics.inertia_scaling S) or
-"quasi_static [dT X] [tol Y] [pred N]" (temperature_increment X, residual_tolerance Y,
-predictor_steps N); each runs as a whole ``mdsph simulate`` process (wall time measured), or
+A variant is "dynamic inertia S [stepped]" (time.mechanics dynamic, numerics.inertia_scaling S,
+numerics.heat_coupling stepped) or "quasi_static [dT X] [tol Y] [pred N]" (temperature_increment X,
+residual_tolerance Y, predictor_steps N); either may add "dtf F" (time.dt_fraction F); each runs as a whole ``mdsph simulate`` process (wall time measured), or
 is reused when its directory holds a finished run with the same settings (--rerun: always run).
 """
 from __future__ import annotations
@@ -30,14 +30,19 @@ SHOWN = ("temperature", "constrained_thermal_stress", "von_mises_stress", "stres
 
 def settings(variant: str) -> list[str]:
     w = variant.split()
+    common = []
+    if "dtf" in w:        # the heat step, as a fraction of its limit (time.dt_fraction)
+        common.append(f"time.dt_fraction={float(w[w.index('dtf') + 1])}")
     if w[0] == "dynamic":
-        out = ["time.mechanics=dynamic"]
+        out = ["time.mechanics=dynamic"] + common
         if "inertia" in w:
             out.append(f"numerics.inertia_scaling={float(w[w.index('inertia') + 1])}")
+        if "stepped" in w:   # the heat step's change applied at its end (numerics.heat_coupling)
+            out.append("numerics.heat_coupling=stepped")
         return out
     if w[0] != "quasi_static":
         raise SystemExit(f"unknown variant {variant!r}")
-    out = ["time.mechanics=quasi_static"]
+    out = ["time.mechanics=quasi_static"] + common
     keys = {"dT": "temperature_increment", "tol": "residual_tolerance", "pred": "predictor_steps", "shock": "shock_transits",
             "cfl": "cfl"}
     for k, key in keys.items():

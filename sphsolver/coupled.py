@@ -34,7 +34,7 @@ import numpy as np
 from mdsph.errors import InstabilityError, StabilityLimitError
 
 from .heat_operator import build_heat_pairs
-from .kernels.heat import explicit_heat_steps_ledger
+from .kernels.heat import boundary_heat_power, explicit_heat_steps_ledger, heat_conduction_rate
 from .kernels.lucy import lucy_w
 from .kernels.solid import (adiabatic_sound_speed, cauchy_stress, lattice_gradient_normalisation,
                             scaled_accelerations)
@@ -190,6 +190,10 @@ class CoupledSystem:
         self.last_dt = None
         self.heat_rebuilds = 0
         self.heat_substeps = 0
+        # heat_coupling continuous: the rate dT/dt [K/s] frozen over the current heat step and
+        # the boundary power [W] at its start (the ledger books dt x that power per step)
+        self.heat_rate = np.zeros(n)
+        self.heat_power_in = 0.0
         # energy ledger of the heat equation [J; J/m in 2D, J/m^2 in 1D]: what entered through
         # held particles and what the thermoelastic term converted (exact for the discrete updates)
         self.ledger = {"boundary_J": 0.0, "thermoelastic_J": 0.0}
@@ -298,6 +302,9 @@ class CoupledSystem:
 
     def step(self, st: CoupledState, dt: float, heat_dt_max: float, force_heat: bool):
         self.last_dt = dt
+        continuous = self.numerics.heat_coupling == "continuous" and dt <= heat_dt_max
+        if continuous and st.heat_clock == 0.0:
+            self.begin_heat_step(st.T)
         if self.v_schedule is not None:      # v^{n+1/2} at the step's midpoint time
             self.v_schedule.apply(self.v_fixed, st.t + 0.5 * dt)
         # state, neighbours and velocity BC are taken afresh: restore() and rebuild() rebind them
@@ -308,11 +315,30 @@ class CoupledSystem:
         st.t += dt
         st.step += 1
         # heat conduction: sub-cycled (heat limit < dt) or multi-rate (heat limit > dt)
+        if continuous:
+            # one forward-Euler heat step spread over the mechanical steps it spans: T at its
+            # end is the stepped update's, without the jump (each jump is a thermal shock that
+            # the dynamic solid overshoots, plastically where it yields)
+            st.T += dt * self.heat_rate
+            self.ledger["boundary_J"] += dt * self.heat_power_in
+            st.heat_clock += dt
+            if force_heat or st.heat_clock + dt > heat_dt_max * (1 + 1e-9):
+                st.heat_clock = 0.0
+            return
         st.heat_clock += dt
         if st.heat_clock >= heat_dt_max * (1 - 1e-9) or force_heat:
             nsub = max(1, int(math.ceil(st.heat_clock / heat_dt_max - 1e-9)))
             self.heat_steps(st.T, st.heat_clock / nsub, nsub)
             st.heat_clock = 0.0
+
+    def begin_heat_step(self, T: np.ndarray) -> None:
+        """heat_coupling continuous: freeze dT/dt = A T + src and the held boundary power at
+        the start of a heat step (held rows have no pairs and no source: their rate is 0)."""
+        heat_conduction_rate(T, self.nbr_h, self.cnt_h, self.a_heat, self.heat_rate)
+        self.heat_rate += self.sources_rate
+        self.heat_power_in = float(boundary_heat_power(T, self.nbr_h, self.cnt_h, self.a_heat,
+                                                       self.heat_capacity_h, self.held_rows_h))
+        self.heat_substeps += 1
 
     def heat_steps(self, T: np.ndarray, dt: float, nsteps: int) -> None:
         """``nsteps`` forward-Euler conduction steps of ``dt`` in place, their held-boundary
@@ -371,7 +397,7 @@ class CoupledSystem:
 
 
 # the system arrays a checkpoint keeps (saved as "runner_<name>", the keys of existing checkpoints)
-SYSTEM_ARRAYS = ("nbr", "cnt", "nbr_h", "cnt_h", "a_heat", "x_build", "x_heat")
+SYSTEM_ARRAYS = ("nbr", "cnt", "nbr_h", "cnt_h", "a_heat", "x_build", "x_heat", "heat_rate")
 
 
 def checkpoint_arrays(system: CoupledSystem, st: CoupledState) -> dict:
@@ -384,11 +410,14 @@ def restore(system: CoupledSystem, st: CoupledState, meta: dict, arrays: dict) -
     for k in st.arrays():
         getattr(st, k)[...] = arrays[f"state_{k}"]
     for k in SYSTEM_ARRAYS:
+        if k == "heat_rate" and f"runner_{k}" not in arrays:   # a checkpoint from before heat_coupling
+            continue
         setattr(system, k, arrays[f"runner_{k}"].copy())
     st.t, st.step, st.heat_clock = meta["t"], meta["step"], meta["heat_clock"]
     system.last_dt = meta["last_dt"]
     system.rebuilds, system.heat_rebuilds = meta["rebuilds"], meta["heat_rebuilds"]
     system.heat_substeps = meta["heat_substeps"]
+    system.heat_power_in = float(meta.get("heat_power_in", 0.0))
     system.ledger = dict(meta.get("ledger") or {"boundary_J": 0.0, "thermoelastic_J": 0.0})
 
 
@@ -457,4 +486,5 @@ def _meta(system: CoupledSystem, st: CoupledState, interval: int, done: int, pla
     return {"t": st.t, "step": st.step, "heat_clock": st.heat_clock, "interval": interval, "done": done,
             "plan": list(plan) if plan is not None else None, "last_dt": system.last_dt,
             "rebuilds": system.rebuilds, "heat_rebuilds": system.heat_rebuilds,
-            "heat_substeps": system.heat_substeps, "ledger": dict(system.ledger)}
+            "heat_substeps": system.heat_substeps, "heat_power_in": system.heat_power_in,
+            "ledger": dict(system.ledger)}

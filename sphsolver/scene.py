@@ -373,6 +373,13 @@ class Numerics(StrictModel):
     heat_configuration: Literal["reference", "current"] = Field(
         "reference", description="coupled runs: conduction evaluated on the initial (reference: linear thermoelasticity, "
                                  "the paper's Eq. temp) or the deformed (current) configuration")
+    heat_coupling: Literal["continuous", "stepped"] = Field(
+        "continuous", description="coupled dynamic runs whose heat step spans several mechanical steps: 'continuous' "
+                                  "(default): each forward-Euler heat step's temperature change is applied at its constant "
+                                  "rate over the mechanical steps it spans (the solid sees a smooth thermal load; "
+                                  "the temperature at the heat step's end is the same); 'stepped': the whole change at "
+                                  "the heat step's end (each heat step a small thermal shock: the earlier behaviour, "
+                                  "kept for comparison; docs/tmc-sph.md)")
     thermal_rebuild_tolerance: float = Field(
         0.01, gt=0.0, description="coupled runs: rebuild the heat operator when particles moved this fraction of dx")
     max_speed_factor: float = Field(1.0, gt=0.0, description="instability watch: stop when |v| exceeds this times the sound speed")

@@ -128,3 +128,18 @@ def test_checkpoint_of_another_config_is_refused(tmp_path):
     r = subprocess.run([str(MDSPH), "simulate", str(cfg), "--out", str(out), "--quiet", "--force",
                         "--set", "time.end=20"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+def test_kill_and_resume_coupled_inside_a_continuous_heat_step(tmp_path):
+    """numerics.heat_coupling continuous: a heat step's frozen rate and boundary power live in
+    the checkpoint, so a run killed between heat-step ends (heat step ~0.75 s here, killed after
+    0.3 s) resumes bitwise equal to an uninterrupted one."""
+    sc = load_yaml(CONFIGS / "sph" / "aluminium_plate.yaml")
+    sc["resolution"] = {"dx": 0.02, "h_over_dx": 1.8}
+    sc["time"] = {**sc["time"], "end": 2.0, "outputs": [1.0], "mechanics": "dynamic"}
+    sc["checkpoint_interval_s"] = 0.0
+    sc["numerics"] = {**sc.get("numerics", {}), "chunk_steps": 5, "heat_coupling": "continuous"}
+    sc["output_vtu"] = False
+    sc["analysis"] = {"plot_probes": [], "field_snapshots": False}
+    sc["materials"]["aluminium"]["card"] = str(CONFIGS / "materials" / "aluminium.json")
+    _resume_roundtrip(tmp_path, sc, t_kill=0.3)

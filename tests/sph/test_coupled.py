@@ -300,3 +300,80 @@ def test_coupled_runs_close_their_energy_ledger(mechanics, tmp_path):
     assert f["boundary_energy_J"] < 0                              # the 50 K face cools the plate
     without = abs(f["residual_J"] + f["thermoelastic_energy_J"]) / abs(f["boundary_energy_J"])
     assert without > 1e3 * eb["tolerance"], f                      # the term matters at this tolerance
+
+
+def _held_face_plate(coupling, alpha=0.0):
+    """A 2D aluminium-like plate with its xmin face held 100 K above the rest."""
+    d = plate(n=11, L=0.1, alpha=alpha, T=300.0, Tref=300.0, numerics__heat_coupling=coupling)
+    d["temperature_boundaries"] = [{"name": "hot", "region": {"body": "b", "side": "xmin"}, "temperature": 400.0}]
+    return system_for(d)
+
+
+def test_continuous_heat_coupling_is_forward_euler_at_heat_step_ends_and_linear_between():
+    """heat_coupling continuous spreads each forward-Euler heat step over the mechanical steps
+    it spans: at the heat step's end T equals the stepped update (the same forward-Euler step,
+    to round-off), half way through it is half of it (linear in time), where the stepped
+    coupling has not moved at all. alpha = 0: no thermoelastic term, the heat alone."""
+    from sphsolver.kernels.heat import explicit_heat_steps
+
+    sc, ps, sys_c = _held_face_plate("continuous")
+    _, _, sys_s = _held_face_plate("stepped")
+    st_c, st_s = initial_state(ps), initial_state(ps)
+    heat_dt = sys_c.dt_fraction * sys_c.thermal_limit
+    dt = heat_dt / 10
+    T0 = st_c.T.copy()
+    sys_c.rebuild(st_c)
+    sys_s.rebuild(st_s)
+    one = explicit_heat_steps(T0.copy(), np.zeros_like(T0), sys_c.nbr_h, sys_c.cnt_h, sys_c.a_heat,
+                              sys_c.sources_rate, 10 * dt, 1)
+    assert np.abs(one - T0).max() > 1.0                        # the step moves T by kelvins
+    for k in range(5):
+        sys_c.step(st_c, dt, heat_dt, force_heat=False)
+        sys_s.step(st_s, dt, heat_dt, force_heat=False)
+    np.testing.assert_allclose(st_c.T, T0 + 0.5 * (one - T0), rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(st_s.T, T0)                  # the stepped update has not happened yet
+    for k in range(5):
+        sys_c.step(st_c, dt, heat_dt, force_heat=False)
+        sys_s.step(st_s, dt, heat_dt, force_heat=False)
+    assert st_c.heat_clock == 0.0                               # a new heat step starts next
+    np.testing.assert_allclose(st_c.T, one, rtol=0, atol=1e-9)
+    # the stepped coupling fires at the same time (one step or two half steps: the same end state
+    # to first order); it is the mid-step values that differ
+    assert np.abs(st_s.T - one).max() < 0.1 * np.abs(one - T0).max()
+    # the ledger books the same boundary energy as the forward-Euler step: dt x the power at its start
+    assert sys_c.ledger["boundary_J"] == pytest.approx(10 * dt * sys_c.heat_power_in, rel=1e-12)
+    assert sys_c.ledger["boundary_J"] > 0
+
+
+def _bare_plate_run(tmp_path, coupling, dt_fraction):
+    from conftest import CONFIGS
+    from mdsph.config import load_config
+
+    path = CONFIGS / "sph" / "aluminium_plate.yaml"
+    sc, _ = load_config(path, Scene, ["resolution.dx=0.02", "time.end=1.0", "time.outputs=[0.5]",
+                                      "time.mechanics=dynamic", "numerics.inertia_scaling=100",
+                                      f"numerics.heat_coupling={coupling}", f"time.dt_fraction={dt_fraction}",
+                                      "output_vtu=false", "analysis.plot_probes=[]", "analysis.plot_fields=[]",
+                                      "analysis.field_snapshots=false"])
+    out = tmp_path / f"{coupling}_{dt_fraction}"
+    out.mkdir()
+    run_scene(sc, out, scene_path=str(path), quiet=True)
+    return out
+
+
+def test_dynamic_plastic_stress_converges_in_the_heat_step_with_continuous_coupling(tmp_path):
+    """The bare aluminium plate (elastic-perfectly plastic, yield 30 MPa) dynamic, at dx 20 mm and
+    inertia x100, 0-1 s. Halving the heat step (dt_fraction 0.1 -> 0.05) moves the continuous
+    coupling's von Mises midline by under 2 % of its peak (measured 1.1 % here; 0.7 % at dx 10 mm,
+    inertia 1, between 0.05 and 0.02), while the stepped coupling at 0.1 is more than 10 %
+    (measured 17.6 %) away: each of its heat steps is a thermal shock the solid overshoots
+    plastically (docs/tmc-sph.md). The stepped update's temperature is the reference's here
+    (its end-of-step split makes two half steps), so the difference is the coupling alone."""
+    from sphsolver.compare_runs import probe_deviation
+
+    ref = _bare_plate_run(tmp_path, "continuous", 0.05)
+    cont = probe_deviation(_bare_plate_run(tmp_path, "continuous", 0.1), ref)
+    step = probe_deviation(_bare_plate_run(tmp_path, "stepped", 0.1), ref)
+    assert cont["temperature"]["relative_to_peak"] < 5e-3
+    assert cont["von_mises_stress"]["relative_to_peak"] < 0.02, cont["von_mises_stress"]
+    assert step["von_mises_stress"]["relative_to_peak"] > 0.10, step["von_mises_stress"]
