@@ -13,8 +13,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from mdsph.errors import ConfigError
 
@@ -293,6 +291,9 @@ def run_implicit_bc(op, bcs: ThermalBoundaryConditions, T: np.ndarray, times: li
     the linear solve's round-off. The factorisation is reused while the step's matrix repeats
     (constant h and no radiation); radiation or a changing h refactorises every step.
     """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
     A = op.matrix()
     n = A.shape[0]
     I = sp.identity(n, format="csc")

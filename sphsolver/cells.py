@@ -16,7 +16,20 @@ Units: m, m^dim.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
+from .neighbours import build_neighbour_slots
+
+
+def unique_pairs(x: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Index arrays (i, j), i < j, of the particle pairs closer than ``radius`` [m] (the numba
+    cell-list search of :mod:`sphsolver.neighbours`)."""
+    n = x.shape[0]
+    if n == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    nbr, cnt = build_neighbour_slots(x, radius)
+    rows = np.repeat(np.arange(n), cnt)
+    cols = nbr[np.arange(nbr.shape[1])[None, :] < cnt[:, None]].astype(np.int64)
+    keep = cols > rows
+    return rows[keep], cols[keep]
 
 
 def cell_extents(x: np.ndarray, dx_p: np.ndarray) -> np.ndarray:
@@ -28,12 +41,10 @@ def cell_extents(x: np.ndarray, dx_p: np.ndarray) -> np.ndarray:
     ext = np.zeros((n, dim, 2))
     if n == 0:
         return ext
-    tree = cKDTree(x)
     rmax = 1.5 * float(dx_p.max()) * (1 + 1e-9)
-    pairs = tree.query_pairs(rmax, output_type="ndarray")
-    if len(pairs) == 0:
+    i, j = unique_pairs(x, rmax)
+    if i.size == 0:
         return ext
-    i, j = pairs[:, 0], pairs[:, 1]
     d = x[j] - x[i]
     spacing = np.maximum(dx_p[i], dx_p[j])
     best = np.full((n, dim, 2), np.inf)

@@ -34,7 +34,7 @@ import numpy as np
 from mdsph.errors import InstabilityError, StabilityLimitError
 
 from .heat_operator import build_heat_pairs
-from .kernels.heat import boundary_heat_power, explicit_heat_steps_ledger, heat_conduction_rate
+from .kernels.heat import boundary_heat_power, conduction_rate, explicit_heat_steps_ledger
 from .kernels.lucy import lucy_w
 from .kernels.solid import (adiabatic_sound_speed, cauchy_stress, lattice_gradient_normalisation,
                             scaled_accelerations)
@@ -334,7 +334,7 @@ class CoupledSystem:
     def begin_heat_step(self, T: np.ndarray) -> None:
         """heat_coupling continuous: freeze dT/dt = A T + src and the held boundary power at
         the start of a heat step (held rows have no pairs and no source: their rate is 0)."""
-        heat_conduction_rate(T, self.nbr_h, self.cnt_h, self.a_heat, self.heat_rate)
+        conduction_rate(T, self.nbr_h, self.cnt_h, self.a_heat, self.heat_rate)
         self.heat_rate += self.sources_rate
         self.heat_power_in = float(boundary_heat_power(T, self.nbr_h, self.cnt_h, self.a_heat,
                                                        self.heat_capacity_h, self.held_rows_h))

@@ -16,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
 from .cells import free_surface_moments
 from .kernels.heat import (assemble_conduction_coefficients, conduction_pair_factors,
@@ -266,6 +265,8 @@ class _MultiplierSolver:
         nnz = int(np.sum(self.active) + np.sum(real & self.active[:, None] & self.active[nbr])) * m * m
         if direct and nnz <= LU_MAX_NNZ[dim]:   # small systems: one sparse LU for every pass
             import scipy.sparse as sp
+            import scipy.sparse.linalg as spla
+
             A = _moment_matrix(x, nbr, cnt, w0, self.active, dim, m)
             self.idx = np.flatnonzero(self.live.ravel())
             Al = A[self.idx][:, self.idx].tocsr()

@@ -6,13 +6,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from mdsph.cards import read_card
 from mdsph.config import resolve_input_path
 from mdsph.errors import ArtefactError, ConfigError
 
-from .cells import cell_extents, cell_volumes
+from .cells import cell_extents, cell_volumes, unique_pairs
 from .scene import Region, Scene
 from .time_tables import VelocitySchedule, series_value
 
@@ -216,7 +215,7 @@ def build_particles(scene: Scene, scene_path: Path | str | None = None) -> Parti
     body_id = np.concatenate(bid).astype(np.int32)
     material_id = np.concatenate(mid).astype(np.int32)
     if len(scene.bodies) > 1:
-        pairs = cKDTree(x).query_pairs(0.5 * float(dx_p.min()), output_type="ndarray")
+        pairs = np.stack(unique_pairs(x, 0.5 * float(dx_p.min())), axis=1)
         clash = pairs[body_id[pairs[:, 0]] != body_id[pairs[:, 1]]] if len(pairs) else pairs
         if len(clash):
             a, b = body_id[clash[0, 0]], body_id[clash[0, 1]]

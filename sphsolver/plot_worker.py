@@ -29,26 +29,76 @@ def _serve(conn, parent_end, parent_pid):  # pragma: no cover - runs in the chil
     else:
         err = None
     errors = []
+
+    def draw_all(jobs):
+        for name, args, kwargs in jobs:
+            try:
+                if plots is None:
+                    raise err
+                getattr(plots, name)(*args, **kwargs)
+            except Exception as exc:
+                errors.append(f"{name}: {type(exc).__name__}: {exc}")
+
     while True:
         try:
             while not conn.poll(1.0):
                 if os.getppid() != parent_pid:      # the parent died (SIGKILL): stop
                     os._exit(0)
-            job = conn.recv()
+            jobs, done = [], False
+            # the jobs sent together (a run's figures come in a burst at its end): one batch
+            while True:
+                job = conn.recv()
+                if job is None:
+                    done = True
+                    break
+                jobs.append(job)
+                if not conn.poll(GATHER_S):
+                    break
         except (EOFError, OSError):
             break
-        if job is None:
+        _draw_batch(jobs, draw_all, errors)
+        if done:
             conn.send(errors)
             break
-        name, args, kwargs = job
-        try:
-            if plots is None:
-                raise err
-            getattr(plots, name)(*args, **kwargs)
-        except Exception as exc:
-            errors.append(f"{name}: {type(exc).__name__}: {exc}")
     conn.close()
     os._exit(0)
+
+
+#: how long the worker waits for the next figure of a burst before it draws what it has [s]
+GATHER_S = 0.05
+
+
+def _draw_batch(jobs, draw_all, errors) -> None:  # pragma: no cover - runs in the child
+    """Draw a batch of figures; two or more are split with a forked helper (matplotlib is
+    already imported here, so the fork costs ~ms) when a second core is there: the main
+    process only waits at the end of a run, so the figures then have both cores."""
+    if len(jobs) < 2 or (os.cpu_count() or 1) < 2:
+        draw_all(jobs)
+        return
+    half = len(jobs) // 2
+    mine, theirs = jobs[:half], jobs[half:]
+    try:
+        r, w = os.pipe()
+        pid = os.fork()
+    except OSError:
+        draw_all(jobs)
+        return
+    if pid == 0:                         # helper: draw its half, report the errors, exit
+        os.close(r)
+        errors.clear()
+        draw_all(theirs)
+        with os.fdopen(w, "w") as f:
+            f.write("\0".join(errors))
+        os._exit(0)
+    os.close(w)
+    draw_all(mine)
+    with os.fdopen(r) as f:
+        reported = f.read()
+    _, status = os.waitpid(pid, 0)
+    if status != 0:                      # the helper died: draw its half here
+        draw_all(theirs)
+    elif reported:
+        errors.extend(reported.split("\0"))
 
 
 def start() -> bool:

@@ -117,6 +117,7 @@ class QuasiStaticSolver:
         self.sigma_th = np.zeros(n)
         self.cs = np.zeros(n)
         self.res = np.zeros(n)
+        self.te_ramp = np.zeros(n)               # thermoelastic change booked during a ramp
         self.all_fixed = np.ones((n, 3), dtype=bool)
         self.last_dx, self.last_dt_macro = None, 0.0
         self.zero_v = np.zeros((n, 3))
@@ -277,6 +278,28 @@ class QuasiStaticSolver:
         self.v[:] = 0.0
         return npred
 
+    def ramp(self, T_target: np.ndarray) -> int:
+        """Ramp the temperatures from their present values to ``T_target`` linearly over
+        ``ramp_transits`` wave transit times of kinetic-damping relaxation (in up to 10 equal
+        pieces), instead of a jump: the solid then follows the load instead of overshooting it
+        into plastic flow. The thermoelastic change of the ramp is kept in ``te_ramp``.
+        Returns the steps taken."""
+        c = self.cs_max
+        nsteps = int(math.ceil(self.qs.ramp_transits * self.l_max / (c * self.dt))) if c > 0 else 0
+        pieces = min(nsteps, 10)
+        T_start = self.T.copy()
+        ke = 0.0
+        done = 0
+        for j in range(1, pieces + 1):
+            base = T_start + (j / pieces) * (T_target - T_start) + self.te_ramp
+            self.T[:] = base
+            n_j = nsteps * j // pieces - done
+            ke, _ = relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme, self.held,
+                                          self.dt, self.scratch, n_j, ke)
+            done += n_j
+            self.te_ramp += self.T - base
+        return done
+
     def macro_step(self, st, dt_macro: float, T_eq: np.ndarray | None = None) -> list[dict]:
         """Bring the solid from the last equilibrium (temperatures ``T_eq`` of the mechanical
         particles, None: a step load at the current temperatures) to equilibrium at the
@@ -297,7 +320,10 @@ class QuasiStaticSolver:
         booked = np.zeros(self.n)                     # thermoelastic change of the relaxations
         for k in range(1, m + 1):
             T_k = T_eq + (k / m) * (T_now - T_eq) + booked
-            self.T[:] = T_k
+            if self.qs.ramp_transits > 0 and not shock:
+                self.total_steps += self.ramp(T_k)
+            self.T[:] = T_k + self.te_ramp
+            self.te_ramp[:] = 0.0
             x_k = self.x.copy()
             npred = self.predict(dt_macro / m)
             self.total_steps += npred

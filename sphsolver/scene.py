@@ -321,6 +321,12 @@ class QuasiStatic(StrictModel):
     predictor_steps: int = Field(0, ge=0, description="pseudo-steps driving the extrapolated displacement increment "
                                                       "before each relaxation (0: relax from rest)")
     predictor_factor: float = Field(1.0, gt=0.0, le=1.0, description="fraction of the extrapolated increment driven")
+    ramp_transits: float = Field(
+        0.0, ge=0.0, description="each temperature sub-increment is ramped in linearly over this many wave transit "
+                                 "times of kinetic-damping relaxation before its relaxation (0: applied at once). "
+                                 "The jump's overshoot is a path error of the plastic field: at dx 10 mm, dT 2 K, "
+                                 "3 transits take the bare plate's von Mises from 5.4 % to 0.6 % of a converged "
+                                 "dynamic run, at 2x the steps (docs/speed-accuracy.md)")
     shock_transits: float = Field(
         3.0, ge=0.0, description="the step load at t = 0 (held faces, initial temperature away from T0) runs this many "
                                  "wave transit times of plain explicit dynamics before its relaxation (its overshoot "

@@ -12,15 +12,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from mdsph.errors import ConfigError, InstabilityError
 
 from .heat_operator import build_heat_pairs
-from .kernels.heat import boundary_heat_power, heat_source_rate
+from .kernels.heat import boundary_heat_power, conduction_rate, heat_source_rate
 from .particles import ParticleSet
+
+if TYPE_CHECKING:   # scipy is imported where a sparse matrix is built (not on the explicit path)
+    import scipy.sparse as sp
 
 
 @dataclass
@@ -49,6 +52,8 @@ class ThermalOperator:
         return float(boundary_heat_power(T, self.nbr, self.cnt, self.a, self.heat_capacity, self.held_rows))
 
     def matrix(self) -> sp.csr_matrix:
+        import scipy.sparse as sp
+
         n = self.nbr.shape[0]
         rows = np.repeat(np.arange(n), self.cnt)
         mask = np.arange(self.nbr.shape[1])[None, :] < self.cnt[:, None]
@@ -63,13 +68,47 @@ class ThermalOperator:
         lam = 2.0 * self.a.sum(axis=1).max()
         return np.inf if lam <= 0 else 2.0 / lam
 
+    def capacity_symmetric(self) -> bool:
+        """True when m_i c_i a_ij = m_j c_j a_ji on every free pair (the conservative operator:
+        A is self-adjoint in the heat-capacity inner product, so its eigenvalues are real and
+        Lanczos applies)."""
+        n, width = self.nbr.shape
+        rows = np.repeat(np.arange(n), self.cnt)
+        mask = np.arange(width)[None, :] < self.cnt[:, None]
+        cols = self.nbr[mask]
+        w = (self.heat_capacity[:, None] * self.a)[mask]
+        free = ~self.fixed
+        keep = free[rows] & free[cols] & (rows != cols)
+        if not keep.any():
+            return True
+        r, c, w = rows[keep], cols[keep], w[keep]
+        key = r.astype(np.int64) * n + c
+        rev = c.astype(np.int64) * n + r
+        order = np.argsort(key)
+        pos = np.searchsorted(key[order], rev)
+        pos = np.minimum(pos, key.size - 1)
+        found = key[order][pos] == rev
+        if not found.all():
+            return False
+        scale = np.abs(w).max()
+        return bool(np.all(np.abs(w - w[order][pos]) <= 1e-10 * scale))
+
     def stability_limit(self) -> tuple[float, str]:
-        """Largest stable forward-Euler step 2/|lambda_max(A)| [s] and how it was found."""
+        """Largest stable forward-Euler step 2/|lambda_max(A)| [s] and how it was found:
+        Lanczos in the heat-capacity inner product for a capacity-symmetric operator (the
+        default conservative one; numba matrix-vector products, no scipy), ARPACK otherwise,
+        the Gershgorin bound when neither converges."""
         n = self.nbr.shape[0]
+        free = ~self.fixed
+        if int(free.sum()) > 2 and self.heat_capacity is not None and self.capacity_symmetric():
+            lam = lanczos_largest_magnitude(self, free)
+            if lam is not None and lam > 0:
+                return 2.0 / lam, "eigenvalue"
         if n <= 200_000 and n > 2:
             try:
+                import scipy.sparse.linalg as spla
+
                 A = self.matrix()
-                free = ~self.fixed
                 Af = A[free][:, free]
                 if Af.shape[0] > 2:
                     v0 = np.random.default_rng(0).standard_normal(Af.shape[0])  # seeded: deterministic limit
@@ -81,6 +120,52 @@ class ThermalOperator:
             except Exception:  # ARPACK did not converge: use the safe bound
                 pass
         return self.gershgorin_limit(), "gershgorin"
+
+
+#: Lanczos for the stability limit: the extreme Ritz pair's residual, relative to its value,
+#: below which it has converged; the iterations between checks; the most iterations
+LANCZOS_RTOL = 1e-4
+LANCZOS_CHECK = 10
+LANCZOS_MAX = 800
+
+
+def lanczos_largest_magnitude(op: "ThermalOperator", free: np.ndarray) -> float | None:
+    """|lambda|_max [1/s] of the free-row conduction operator A (dT/dt = A T, held rows at 0),
+    A self-adjoint in <u, v> = sum_i m_i c_i u_i v_i (so it has a full set of real
+    eigenvalues, all <= 0). Plain Lanczos from a seeded random start (no reorthogonalisation: a
+    lost orthogonality duplicates converged Ritz values, it never makes a spurious extreme one);
+    the matrix-vector product is the conduction-rate kernel. Converged when the extreme Ritz
+    pair's residual r = beta_k |s_k| is below LANCZOS_RTOL of its value theta; returns
+    theta + r (some eigenvalue lies within r of theta, and theta itself lies inside the
+    spectrum: the returned magnitude errs to the large side, the limit to the safe one).
+    None if it did not converge (the caller falls back to ARPACK, then Gershgorin)."""
+    n = op.nbr.shape[0]
+    d = np.where(free, op.heat_capacity, 0.0)
+    q = np.where(free, np.random.default_rng(0).standard_normal(n), 0.0)   # seeded: deterministic limit
+    q /= np.sqrt(np.dot(d * q, q))
+    q_prev = np.zeros(n)
+    w = np.empty(n)
+    alphas, betas = [], []
+    beta = 0.0
+    for k in range(1, LANCZOS_MAX + 1):
+        conduction_rate(q, op.nbr, op.cnt, op.a, w)
+        w[~free] = 0.0
+        alpha = float(np.dot(d * w, q))
+        w -= alpha * q + beta * q_prev
+        beta = float(np.sqrt(max(np.dot(d * w, w), 0.0)))
+        alphas.append(alpha)
+        if k % LANCZOS_CHECK == 0 or beta == 0.0:
+            vals, vecs = np.linalg.eigh(np.diag(alphas) + np.diag(betas, 1) + np.diag(betas, -1))
+            theta = float(-vals[0])
+            resid = beta * abs(float(vecs[-1, 0]))
+            if theta > 0 and resid <= LANCZOS_RTOL * theta:
+                op.lanczos_iterations = k
+                return theta + resid
+        if beta == 0.0:
+            return None
+        betas.append(beta)
+        q_prev, q = q, w / beta
+    return None
 
 
 def build_thermal_operator(ps: ParticleSet, sources: list, laplacian: str = "conservative") -> ThermalOperator:
@@ -139,6 +224,9 @@ def run_implicit(op: ThermalOperator, T: np.ndarray, times: list[float], *, sche
     """theta-scheme with a sparse LU per distinct dt. Crank-Nicolson (theta = 1/2) starts
     with four backward-Euler quarter steps (Rannacher) so a temperature jump at t = 0 does
     not leave undamped oscillations."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
     A = op.matrix()
     n = A.shape[0]
     I = sp.identity(n, format="csc")

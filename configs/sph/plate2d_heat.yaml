@@ -26,7 +26,10 @@ temperature_boundaries:
 time:
   end: 500.0
   dt: auto
-  dt_fraction: 0.5
+  # 0.9 of the exact forward-Euler limit (the solver's default is 0.5): the midline error
+  # against the series is 0.09 K at 10 s and 0.009 K at 100 s (docs/speed-accuracy.md, "Explicit
+  # time step"), against 1.3 K for LAMMPS at 0.97 of its own limit; 7,230 steps instead of 13,009
+  dt_fraction: 0.9
   outputs: [10.0, 100.0, 300.0, 500.0]
 probes:
   - {name: midline, kind: line, start: [0.0, 0.25], end: [2.0, 0.25]}

@@ -222,6 +222,26 @@ def heat_conduction_rate(T, nbr, cnt, a, out):
 PARALLEL_MIN_PARTICLES = 100_000
 
 
+@njit(cache=True, fastmath=True)
+def _heat_conduction_rate_serial(T, nbr, cnt, a, out):
+    n = T.shape[0]
+    for i in range(n):
+        Ti = T[i]
+        s = 0.0
+        for k in range(cnt[i]):
+            s += a[i, k] * (T[nbr[i, k]] - Ti)
+        out[i] = s
+    return out
+
+
+def conduction_rate(T, nbr, cnt, a, out):
+    """:func:`heat_conduction_rate`, single-threaded below PARALLEL_MIN_PARTICLES (one sweep
+    is too short there for a parallel region to pay for waking the second thread)."""
+    if T.shape[0] < PARALLEL_MIN_PARTICLES:
+        return _heat_conduction_rate_serial(T, nbr, cnt, a, out)
+    return heat_conduction_rate(T, nbr, cnt, a, out)
+
+
 @njit(cache=True, parallel=True, fastmath=True)
 def _explicit_step(T, Tn, nbr, a, src, dt):
     # full-width gather: padded slots point at i itself and contribute 0

@@ -164,3 +164,60 @@ def test_thin_3d_box_meets_the_consistency_tolerance_with_positive_symmetric_wei
     assert iters <= 3000, iters
     op = build_thermal_operator(ps, [], "conservative")
     assert op.consistency_residual < CONSISTENCY_TOLERANCE
+
+
+def _operator_of(config, sets):
+    from conftest import CONFIGS
+    from mdsph.config import load_config
+
+    if config == "box3d":
+        ps = _thin_box_3d(0.002)
+        return build_thermal_operator(ps, [], "conservative")
+    path = CONFIGS / "sph" / config
+    sc, _ = load_config(path, Scene, sets)
+    ps = build_particles(sc, str(path))
+    return build_thermal_operator(ps, sc.heat_sources, sc.numerics.laplacian)
+
+
+@pytest.mark.parametrize("config,sets", [
+    ("plate2d_heat.yaml", ["resolution.dx=0.02", "resolution.h=0.036"]),   # uniform 2D lattice, held faces
+    ("rod1d_heat.yaml", []),                                                # 1D
+    ("aluminium_polyimide_plate.yaml", ["resolution.dx=0.01", "bodies.0.dx=0.0025"]),  # 4:1 mixed lattice
+    ("box3d", []),                                                          # thin 3D box, held face
+])
+def test_lanczos_stability_limit_matches_arpack_and_errs_on_the_safe_side(config, sets):
+    """The forward-Euler limit 2/|lambda_max| of the conservative operator from Lanczos in the
+    heat-capacity inner product (no scipy on the explicit path) against ARPACK at tolerance
+    1e-10 on the assembled free-row matrix: |lambda| within 2e-4 (the residual tolerance
+    1e-4 plus its bound; measured 2e-5 to 9e-5) and never below ARPACK's (the returned value
+    is theta + residual: the limit errs small, i.e. safe)."""
+    from sphsolver.thermal import lanczos_largest_magnitude
+
+    op = _operator_of(config, sets)
+    free = ~op.fixed
+    assert op.capacity_symmetric()
+    lz = lanczos_largest_magnitude(op, free)
+    Af = op.matrix()[free][:, free]
+    v0 = np.random.default_rng(1).standard_normal(Af.shape[0])
+    ref = float(np.abs(spla.eigs(Af, k=1, which="LM", return_eigenvectors=False, tol=1e-10, maxiter=100000,
+                                 v0=v0)[0]))
+    assert lz is not None
+    assert ref * (1 - 1e-9) <= lz <= ref * (1 + 2e-4), (lz, ref)
+    limit, method = op.stability_limit()
+    assert method == "eigenvalue" and limit == pytest.approx(2.0 / lz, rel=1e-12)
+
+
+def test_forward_euler_is_stable_just_below_the_lanczos_limit_and_unstable_just_above():
+    """The estimate is tight: 0.999 x the limit keeps a random initial field bounded over 4,000
+    steps (the maximum principle: |T| never grows), 1.01 x makes it grow by orders of magnitude
+    (the top mode's amplification |1 - 2.02| per step)."""
+    from sphsolver.kernels.heat import explicit_heat_steps
+
+    op = _operator_of("plate2d_heat.yaml", ["resolution.dx=0.02", "resolution.h=0.036"])
+    limit, _ = op.stability_limit()
+    T0 = np.where(op.fixed, 0.0, np.random.default_rng(0).standard_normal(op.fixed.size))
+    src = np.zeros_like(T0)
+    below = explicit_heat_steps(T0.copy(), np.zeros_like(T0), op.nbr, op.cnt, op.a, src, 0.999 * limit, 4000)
+    above = explicit_heat_steps(T0.copy(), np.zeros_like(T0), op.nbr, op.cnt, op.a, src, 1.01 * limit, 4000)
+    assert np.abs(below).max() <= np.abs(T0).max()
+    assert np.abs(above).max() > 1e3 * np.abs(T0).max()

@@ -79,3 +79,28 @@ def test_the_worker_can_be_turned_off(tmp_path, monkeypatch, value):
         plot_worker.draw("probe_profiles", tmp / "q.png", "t", "x", s, [1.0], [s], None, "temperature")
         assert (tmp / "q.png").stat().st_size > 1000 and "matplotlib" in sys.modules   # drawn here
     """, tmp_path)
+
+
+def test_a_burst_of_figures_is_split_with_a_helper_and_its_errors_come_back(tmp_path):
+    """Figures sent together are drawn by the worker and a forked helper (half each, on two
+    cores); every good figure is on disk after finish(), and a figure that fails in the helper's
+    half is reported like one that fails in the worker's."""
+    _run("""
+        assert plot_worker.start()
+        s = np.linspace(0.0, 1.0, 11)
+        good = [tmp / f"p{i}.png" for i in range(3)]
+        for p in good[:2]:
+            plot_worker.draw("probe_profiles", p, "t", "x [m]", s, [1.0], [s ** 2], None, "temperature")
+        plot_worker.draw("probe_profiles", good[2], "t", "x [m]", s, [1.0], [s ** 2], None, "temperature")
+        plot_worker.draw("probe_profiles", tmp / "no" / "dir" / "bad.png", "t", "x", np.zeros(3), [0.0],
+                         ["not an array of the right length"], None, "temperature")   # last: the helper's half
+        try:
+            plot_worker.finish()
+        except RuntimeError as exc:
+            assert "figures failed: probe_profiles" in str(exc), exc
+        else:
+            raise AssertionError("finish() did not report the helper's failed figure")
+        for p in good:
+            assert p.stat().st_size > 1000, p
+        assert "matplotlib" not in sys.modules
+    """, tmp_path)

@@ -222,3 +222,44 @@ def test_quasi_static_without_artificial_viscosity_is_refused_and_auto_stays_dyn
     sc = validate(Scene, strip(mechanics="auto", beta1=0.0, beta2=0.0), "<test>")
     mode, crit = choose_mechanics(sc, build_particles(sc))
     assert mode == "dynamic" and crit["ratio"] > 100
+
+
+def _bare_plate(tmp_path, tag, sets):
+    from conftest import CONFIGS
+    from mdsph.config import load_config
+
+    path = CONFIGS / "sph" / "aluminium_plate.yaml"
+    sc, _ = load_config(path, Scene, ["resolution.dx=0.01", "time.end=0.5", "time.outputs=[0.5]",
+                                      "time.dt_fraction=0.05", "output_vtu=false", "analysis.plot_probes=[]",
+                                      "analysis.field_snapshots=false", "checkpoint_interval_s=null", *sets])
+    out = tmp_path / tag
+    out.mkdir()
+    res = run_scene(sc, out, scene_path=str(path), quiet=True)["results"]
+    return out, res
+
+
+def test_bare_plate_plastic_field_quasi_static_with_a_load_ramp_matches_the_converged_dynamic_run(tmp_path):
+    """The elastic-plastic bare plate, dx 10 mm, 0-0.5 s (its largest plastic transient).
+    Reference: the explicit dynamic solver at the paper's inertia with the continuous heat
+    coupling, converged in the heat step (dt_fraction 0.05 against 0.02: 0.68 % von Mises,
+    docs/speed-accuracy.md). The quasi-static path with 2 K increments, residual 1e-3 and each
+    increment ramped in over 3 transit times stays within 1.5 % of the von Mises peak (measured
+    0.7 % to 2 s); the same path with the increments applied as jumps is more than twice as far
+    (measured 5.4 %): the jump's overshoot is plastic flow the slow load never makes."""
+    from sphsolver.compare_runs import probe_deviation
+
+    ref, _ = _bare_plate(tmp_path, "dynamic", ["time.mechanics=dynamic", "numerics.inertia_scaling=1"])
+    common = ["time.mechanics=quasi_static", "numerics.quasi_static.temperature_increment=2",
+              "numerics.quasi_static.residual_tolerance=1e-3"]
+    ramp, res = _bare_plate(tmp_path, "ramp", common + ["numerics.quasi_static.ramp_transits=3"])
+    jump, _ = _bare_plate(tmp_path, "jump", common + ["numerics.quasi_static.ramp_transits=0"])
+    d_ramp, d_jump = probe_deviation(ramp, ref), probe_deviation(jump, ref)
+    print({k: round(v["relative_to_peak"], 4) for k, v in d_ramp.items()},
+          {k: round(v["relative_to_peak"], 4) for k, v in d_jump.items()})
+    assert res["quasi_static"]["all_converged"]
+    assert d_ramp["temperature"]["relative_to_peak"] < 1e-3
+    assert d_ramp["von_mises_stress"]["relative_to_peak"] < 0.015
+    peak = d_ramp["von_mises_stress"]["peak_ref"]
+    for comp in ("stress_xx", "stress_yy", "stress_zz"):
+        assert d_ramp[comp]["max_abs"] < 0.02 * peak, comp
+    assert d_jump["von_mises_stress"]["relative_to_peak"] > 2 * d_ramp["von_mises_stress"]["relative_to_peak"]

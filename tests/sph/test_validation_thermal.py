@@ -80,7 +80,7 @@ def test_explicit_and_implicit_agree(plate_scene, tmp_path):
     0.06 K (each is within ~0.05 K of the series)."""
     import h5py
 
-    res_e = run(plate_scene, tmp_path, name="exp")
+    res_e = run(plate_scene, tmp_path, name="exp", time__dt_fraction=0.5)   # the scene runs at 0.9
     res_i = run(plate_scene, tmp_path, name="imp", time__integrator="implicit",
                 time__implicit_steps_per_output=20)
     assert max(errors(res_i, "midline")) <= 0.3
