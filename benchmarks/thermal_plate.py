@@ -183,13 +183,15 @@ def whole_process(repeats: int, out: Path) -> dict:
     lmp = Path(lammps.__file__).parent / "lmp"
     env = dict(os.environ, LD_LIBRARY_PATH=str(ROOT / ".venv" / "lib"), OMP_NUM_THREADS="1")
     lammps_cmd = [str(lmp), "-in", str(deck), "-log", "none", "-screen", "none", "-nocite"]
-    rows = {"mdsph simulate (whole process, default settings: explicit, dt 0.5 x limit)":
+    rows = {"mdsph simulate (whole process, the scene's settings: explicit, dt 0.9 x limit)":
             (mdsph_cmd("mdsph"), {"cwd": ROOT}, "mdsph"),
+            "mdsph simulate (whole process, time.dt_fraction=0.5: the solver's default)":
+            (mdsph_cmd("mdsph_half", "time.dt_fraction=0.5"), {"cwd": ROOT}, "mdsph_half"),
             "mdsph simulate (whole process, time.integrator=implicit: Crank-Nicolson, 20 steps per output)":
             (mdsph_cmd("mdsph_implicit", "time.integrator=implicit"), {"cwd": ROOT}, "mdsph_implicit"),
             "LAMMPS lmp (whole process, dt 1/14 s)": (lammps_cmd, {"cwd": out, "env": env}, None),
             # the floor of any mdsph simulate process: the interpreter and the modules the command
-            # and the heat driver import (numpy, numba, scipy.sparse/spatial, h5py, meshio, pydantic, typer)
+            # and the heat driver import (numpy, numba, h5py, meshio, pydantic, typer; numba's first dispatch adds scipy.linalg)
             "floor: python -c 'import cli.main, sphsolver.simulate' (no run)":
             ([str(ROOT / ".venv" / "bin" / "python"), "-c", "import cli.main, sphsolver.simulate"], {"cwd": ROOT}, None)}
     for cmd, kw, _ in rows.values():          # warm: numba cache, page cache
