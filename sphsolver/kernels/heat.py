@@ -205,16 +205,21 @@ def assemble_conduction_coefficients(F, corr, nbr, cnt, conductivity, rho, c, fi
     return a
 
 
+@njit(cache=True, fastmath=True, inline="always")
+def _conduction_row(T, nbr, cnt, a, i):
+    """sum_j a_ij (T_j - T_i) [K/s] of row i."""
+    Ti = T[i]
+    s = 0.0
+    for k in range(cnt[i]):
+        s += a[i, k] * (T[nbr[i, k]] - Ti)
+    return s
+
+
 @njit(cache=True, parallel=True, fastmath=True)
 def heat_conduction_rate(T, nbr, cnt, a, out):
     """out_i = sum_j a_ij (T_j - T_i) = dT_i/dt from conduction [K/s]."""
-    n = T.shape[0]
-    for i in prange(n):
-        Ti = T[i]
-        s = 0.0
-        for k in range(cnt[i]):
-            s += a[i, k] * (T[nbr[i, k]] - Ti)
-        out[i] = s
+    for i in prange(T.shape[0]):
+        out[i] = _conduction_row(T, nbr, cnt, a, i)
     return out
 
 
@@ -224,13 +229,8 @@ PARALLEL_MIN_PARTICLES = 100_000
 
 @njit(cache=True, fastmath=True)
 def _heat_conduction_rate_serial(T, nbr, cnt, a, out):
-    n = T.shape[0]
-    for i in range(n):
-        Ti = T[i]
-        s = 0.0
-        for k in range(cnt[i]):
-            s += a[i, k] * (T[nbr[i, k]] - Ti)
-        out[i] = s
+    for i in range(T.shape[0]):
+        out[i] = _conduction_row(T, nbr, cnt, a, i)
     return out
 
 
