@@ -344,7 +344,8 @@ def test_compare_sph_rod_with_fdm(tmp_path, rod_scene):
     x (computed here, not stored). A wrong time, x mapping or interpolation in the helper
     breaks the bound by kelvins. Second: the FDM run explicitly at the SPH run's own dt
     reproduces it to 1e-9 K -- in 1D at h/dx = 1.8 the corrected SPH Laplacian reduces to the
-    3-point stencil (stability limits agree to 1e-9 too)."""
+    3-point stencil. Its stability limit (Lanczos, theta + residual) lies within 2e-4 below the
+    FDM's exact one (the tridiagonal eigenvalue): close, and on the safe side."""
     sim = tmp_path / "sim"
     r = run_mdsph("simulate", CONFIGS / "sph" / "rod1d_heat.yaml", "--out", sim, "--quiet",
                   "--set", "time.end=10", "--set", "time.outputs=[1.0, 10.0]")
@@ -368,8 +369,8 @@ def test_compare_sph_rod_with_fdm(tmp_path, rod_scene):
                   "--set", f"time.dt={sim_summary['dt_s']!r}")
     assert r.returncode == 0, r.stderr
     assert max(max_midline_difference(sim, "axis", f_ex, times).values()) < 1e-9
-    assert read_summary(f_ex)["results"]["explicit_stability_limit_s"] == pytest.approx(
-        sim_summary["stability_limit_s"], rel=1e-9)
+    exact = read_summary(f_ex)["results"]["explicit_stability_limit_s"]
+    assert exact * (1 - 2e-4) <= sim_summary["stability_limit_s"] <= exact * (1 + 1e-12)
     with pytest.raises(Exception, match="no output at t = 5"):
         max_midline_difference(sim, "axis", f_cn, [5.0])
 

@@ -156,7 +156,7 @@ def test_simulate_summary_write_fault_keeps_the_finished_summary(finished_simula
     assert "injected" in r.stderr + r.stdout            # the fault really fired
     assert (out / "summary.json").read_bytes() == before
     doc = read_artefact(out, "mdsph.simulate")
-    assert doc["config"]["time"]["dt_fraction"] == 0.5   # still the finished run's summary
+    assert doc["config"]["time"]["dt_fraction"] == load_yaml(cfg)["time"]["dt_fraction"] != 0.25  # the finished run's
     leftovers = [p.name for p in out.iterdir() if p.name.endswith((".tmp", ".partial"))]
     assert leftovers == []
 
