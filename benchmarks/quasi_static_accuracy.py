@@ -5,10 +5,12 @@ peak) and cost, for a set of variants (docs/speed-accuracy.md).
         --dx 0.01 --end 2.0 --outputs 0.5 1.0 2.0 --out runs/bench/qs_accuracy \
         --reference "dynamic inertia 1" --variants "dynamic inertia 1e4" "quasi_static dT 2"
 
-A variant is "dynamic inertia S [stepped]" (time.mechanics dynamic, numerics.inertia_scaling S,
-numerics.heat_coupling stepped) or "quasi_static [dT X] [tol Y] [pred N] [ramp R]" (temperature_increment X,
-residual_tolerance Y, predictor_steps N, ramp_transits R); either may add "dtf F" (time.dt_fraction F); each runs as a whole ``mdsph simulate`` process (wall time measured), or
-is reused when its directory holds a finished run with the same settings (--rerun: always run).
+A variant is "dynamic inertia S [stepped]" (time.mechanics dynamic, numerics.inertia_scaling
+S, numerics.heat_coupling stepped) or "quasi_static [dT X] [tol Y] [pred N] [ramp R]"
+(temperature_increment X, residual_tolerance Y, predictor_steps N, ramp_transits R); either
+may add "dtf F" (time.dt_fraction F). Each runs as a whole ``mdsph simulate`` process (wall
+time measured), or is reused when its directory holds a finished run with the same settings
+(--rerun: always run).
 """
 from __future__ import annotations
 
