@@ -16,7 +16,7 @@ Units: m, m^dim.
 from __future__ import annotations
 
 import numpy as np
-from .neighbours import build_neighbour_slots
+from .neighbours import build_neighbour_slots, slot_pairs
 
 
 def unique_pairs(x: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
@@ -25,11 +25,9 @@ def unique_pairs(x: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
     n = x.shape[0]
     if n == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    nbr, cnt = build_neighbour_slots(x, radius)
-    rows = np.repeat(np.arange(n), cnt)
-    cols = nbr[np.arange(nbr.shape[1])[None, :] < cnt[:, None]].astype(np.int64)
+    rows, cols, _ = slot_pairs(*build_neighbour_slots(x, radius))
     keep = cols > rows
-    return rows[keep], cols[keep]
+    return rows[keep], cols[keep].astype(np.int64)
 
 
 def cell_extents(x: np.ndarray, dx_p: np.ndarray) -> np.ndarray:

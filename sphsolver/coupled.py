@@ -40,7 +40,7 @@ from .kernels.solid import (adiabatic_sound_speed, cauchy_stress, lattice_gradie
                             scaled_accelerations)
 from .kernels.solid_args import FusedScratch, SchemeParams, SolidMaterial, SolidState
 from .kernels.solid_step import leapfrog_step, work_arrays
-from .neighbours import build_neighbour_slots
+from .neighbours import build_neighbour_slots, slot_pairs
 from .particles import ParticleSet
 
 
@@ -194,6 +194,7 @@ class CoupledSystem:
         # the boundary power [W] at its start (the ledger books dt x that power per step)
         self.heat_rate = np.zeros(n)
         self.heat_power_in = 0.0
+        self.continuous_heat = nm_.heat_coupling == "continuous"
         # energy ledger of the heat equation [J; J/m in 2D, J/m^2 in 1D]: what entered through
         # held particles and what the thermoelastic term converted (exact for the discrete updates)
         self.ledger = {"boundary_J": 0.0, "thermoelastic_J": 0.0}
@@ -258,9 +259,7 @@ class CoupledSystem:
     def _check_pairs(self, st: CoupledState):
         ps = self.ps
         dmin = self.numerics.min_pair_distance * ps.dx
-        nbr, cnt = self.nbr, self.cnt
-        rows = np.repeat(np.arange(ps.n), cnt)
-        cols = nbr[np.arange(nbr.shape[1])[None, :] < cnt[:, None]]
+        rows, cols, _ = slot_pairs(self.nbr, self.cnt)
         both = ps.mech[rows] & ps.mech[cols]
         if not both.any():
             return
@@ -302,7 +301,7 @@ class CoupledSystem:
 
     def step(self, st: CoupledState, dt: float, heat_dt_max: float, force_heat: bool):
         self.last_dt = dt
-        continuous = self.numerics.heat_coupling == "continuous" and dt <= heat_dt_max
+        continuous = self.continuous_heat and dt <= heat_dt_max
         if continuous and st.heat_clock == 0.0:
             self.begin_heat_step(st.T)
         if self.v_schedule is not None:      # v^{n+1/2} at the step's midpoint time
@@ -319,7 +318,8 @@ class CoupledSystem:
             # one forward-Euler heat step spread over the mechanical steps it spans: T at its
             # end is the stepped update's, without the jump (each jump is a thermal shock that
             # the dynamic solid overshoots, plastically where it yields)
-            st.T += dt * self.heat_rate
+            np.multiply(self.heat_rate, dt, out=self.work)   # (work: the heat steps' scratch, unused here)
+            st.T += self.work
             self.ledger["boundary_J"] += dt * self.heat_power_in
             st.heat_clock += dt
             if force_heat or st.heat_clock + dt > heat_dt_max * (1 + 1e-9):

@@ -80,6 +80,14 @@ def _count_or_fill(x3, radius, lo, inv_cell, ncell, order, cell_start, cell_end,
                 nbr[i, b + 1] = v
 
 
+def slot_pairs(nbr: np.ndarray, cnt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The used slots of a neighbour list as pairs: (rows, cols, mask), with rows[k] = i and
+    cols[k] = nbr[i, s] for each used slot (i, s), and mask the (N, width) used-slot mask
+    (``array[mask]`` lines a per-slot array up with rows and cols). Self slots included."""
+    mask = np.arange(nbr.shape[1])[None, :] < cnt[:, None]
+    return np.repeat(np.arange(nbr.shape[0]), cnt), nbr[mask], mask
+
+
 def pair_radius_array(radius, n: int) -> np.ndarray:
     """A scalar radius or support [m] as the per-particle (N,) array the kernels take."""
     r = np.asarray(radius, dtype=np.float64)

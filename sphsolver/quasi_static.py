@@ -117,7 +117,6 @@ class QuasiStaticSolver:
         self.sigma_th = np.zeros(n)
         self.cs = np.zeros(n)
         self.res = np.zeros(n)
-        self.te_ramp = np.zeros(n)               # thermoelastic change booked during a ramp
         self.all_fixed = np.ones((n, 3), dtype=bool)
         self.last_dx, self.last_dt_macro = None, 0.0
         self.zero_v = np.zeros((n, 3))
@@ -212,9 +211,7 @@ class QuasiStaticSolver:
         event whatever the later loading: ``shock_transits`` wave transit times of plain
         explicit dynamics (artificial viscosity only) before the first relaxation, so its
         overshoot and the plastic flow it causes are those of the dynamic solver."""
-        qs = self.qs
-        c = self.cs_max
-        nsteps = int(math.ceil(qs.shock_transits * self.l_max / (c * self.dt))) if c > 0 else 0
+        nsteps = self._transit_steps(self.qs.shock_transits)
         if nsteps <= 0:
             return 0
         relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme, self.held, self.dt,
@@ -278,27 +275,31 @@ class QuasiStaticSolver:
         self.v[:] = 0.0
         return npred
 
-    def ramp(self, T_target: np.ndarray) -> int:
+    def _transit_steps(self, transits: float) -> int:
+        """Pseudo-steps of ``transits`` wave transit times l_max / c_max (0 without a wave speed)."""
+        c = self.cs_max
+        return int(math.ceil(transits * self.l_max / (c * self.dt))) if c > 0 else 0
+
+    def ramp(self, T_target: np.ndarray) -> tuple[int, np.ndarray]:
         """Ramp the temperatures from their present values to ``T_target`` linearly over
         ``ramp_transits`` wave transit times of kinetic-damping relaxation (in up to 10 equal
         pieces), instead of a jump: the solid then follows the load instead of overshooting it
-        into plastic flow. The thermoelastic change of the ramp is kept in ``te_ramp``.
-        Returns the steps taken."""
-        c = self.cs_max
-        nsteps = int(math.ceil(self.qs.ramp_transits * self.l_max / (c * self.dt))) if c > 0 else 0
+        into plastic flow. Returns the steps taken and the ramp's thermoelastic change of T."""
+        nsteps = self._transit_steps(self.qs.ramp_transits)
         pieces = min(nsteps, 10)
         T_start = self.T.copy()
+        te = np.zeros(self.n)
         ke = 0.0
         done = 0
         for j in range(1, pieces + 1):
-            base = T_start + (j / pieces) * (T_target - T_start) + self.te_ramp
+            base = T_start + (j / pieces) * (T_target - T_start) + te
             self.T[:] = base
             n_j = nsteps * j // pieces - done
             ke, _ = relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme, self.held,
                                           self.dt, self.scratch, n_j, ke)
             done += n_j
-            self.te_ramp += self.T - base
-        return done
+            te += self.T - base
+        return done, te
 
     def macro_step(self, st, dt_macro: float, T_eq: np.ndarray | None = None) -> list[dict]:
         """Bring the solid from the last equilibrium (temperatures ``T_eq`` of the mechanical
@@ -320,10 +321,11 @@ class QuasiStaticSolver:
         booked = np.zeros(self.n)                     # thermoelastic change of the relaxations
         for k in range(1, m + 1):
             T_k = T_eq + (k / m) * (T_now - T_eq) + booked
+            te_ramp = 0.0
             if self.qs.ramp_transits > 0 and not shock:
-                self.total_steps += self.ramp(T_k)
-            self.T[:] = T_k + self.te_ramp
-            self.te_ramp[:] = 0.0
+                n_ramp, te_ramp = self.ramp(T_k)
+                self.total_steps += n_ramp
+            self.T[:] = T_k + te_ramp
             x_k = self.x.copy()
             npred = self.predict(dt_macro / m)
             self.total_steps += npred

@@ -10,9 +10,7 @@ source rate; rows of fixed-temperature particles are zero.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
-
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -20,6 +18,7 @@ from mdsph.errors import ConfigError, InstabilityError
 
 from .heat_operator import build_heat_pairs
 from .kernels.heat import boundary_heat_power, conduction_rate, heat_source_rate
+from .neighbours import slot_pairs
 from .particles import ParticleSet
 
 if TYPE_CHECKING:   # scipy is imported where a sparse matrix is built (not on the explicit path)
@@ -55,9 +54,7 @@ class ThermalOperator:
         import scipy.sparse as sp
 
         n = self.nbr.shape[0]
-        rows = np.repeat(np.arange(n), self.cnt)
-        mask = np.arange(self.nbr.shape[1])[None, :] < self.cnt[:, None]
-        cols = self.nbr[mask]
+        rows, cols, mask = slot_pairs(self.nbr, self.cnt)
         vals = self.a[mask]
         A = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
         A = A - sp.diags(np.asarray(A.sum(axis=1)).ravel())
@@ -72,26 +69,20 @@ class ThermalOperator:
         """True when m_i c_i a_ij = m_j c_j a_ji on every free pair (the conservative operator:
         A is self-adjoint in the heat-capacity inner product, so its eigenvalues are real and
         Lanczos applies)."""
-        n, width = self.nbr.shape
-        rows = np.repeat(np.arange(n), self.cnt)
-        mask = np.arange(width)[None, :] < self.cnt[:, None]
-        cols = self.nbr[mask]
+        n = self.nbr.shape[0]
+        rows, cols, mask = slot_pairs(self.nbr, self.cnt)
         w = (self.heat_capacity[:, None] * self.a)[mask]
         free = ~self.fixed
         keep = free[rows] & free[cols] & (rows != cols)
         if not keep.any():
             return True
-        r, c, w = rows[keep], cols[keep], w[keep]
-        key = r.astype(np.int64) * n + c
-        rev = c.astype(np.int64) * n + r
-        order = np.argsort(key)
-        pos = np.searchsorted(key[order], rev)
-        pos = np.minimum(pos, key.size - 1)
-        found = key[order][pos] == rev
-        if not found.all():
+        r, c, w = rows[keep].astype(np.int64), cols[keep].astype(np.int64), w[keep]
+        # the pairs (i, j) sorted, and the same pairs' reverses (j, i) sorted: the two orders
+        # line w_ij up with w_ji when every pair is listed both ways
+        by_ij, by_ji = np.argsort(r * n + c), np.argsort(c * n + r)
+        if not np.array_equal((r * n + c)[by_ij], (c * n + r)[by_ji]):
             return False
-        scale = np.abs(w).max()
-        return bool(np.all(np.abs(w - w[order][pos]) <= 1e-10 * scale))
+        return bool(np.all(np.abs(w[by_ij] - w[by_ji]) <= 1e-10 * np.abs(w).max()))
 
     def stability_limit(self) -> tuple[float, str]:
         """Largest stable forward-Euler step 2/|lambda_max(A)| [s] and how it was found:
@@ -143,13 +134,14 @@ def lanczos_largest_magnitude(op: "ThermalOperator", free: np.ndarray) -> float 
     d = np.where(free, op.heat_capacity, 0.0)
     q = np.where(free, np.random.default_rng(0).standard_normal(n), 0.0)   # seeded: deterministic limit
     q /= np.sqrt(np.dot(d * q, q))
+    held = ~free
     q_prev = np.zeros(n)
     w = np.empty(n)
     alphas, betas = [], []
     beta = 0.0
     for k in range(1, LANCZOS_MAX + 1):
         conduction_rate(q, op.nbr, op.cnt, op.a, w)
-        w[~free] = 0.0
+        w[held] = 0.0
         alpha = float(np.dot(d * w, q))
         w -= alpha * q + beta * q_prev
         beta = float(np.sqrt(max(np.dot(d * w, w), 0.0)))
@@ -159,7 +151,6 @@ def lanczos_largest_magnitude(op: "ThermalOperator", free: np.ndarray) -> float 
             theta = float(-vals[0])
             resid = beta * abs(float(vecs[-1, 0]))
             if theta > 0 and resid <= LANCZOS_RTOL * theta:
-                op.lanczos_iterations = k
                 return theta + resid
         if beta == 0.0:
             return None
