@@ -6,8 +6,9 @@ peak) and cost, for a set of variants (docs/speed-accuracy.md).
         --reference "dynamic inertia 1" --variants "dynamic inertia 1e4" "quasi_static dT 2"
 
 A variant is "dynamic inertia S [stepped]" (time.mechanics dynamic, numerics.inertia_scaling
-S, numerics.heat_coupling stepped) or "quasi_static [dT X] [tol Y] [pred N] [ramp R]"
-(temperature_increment X, residual_tolerance Y, predictor_steps N, ramp_transits R); either
+S, numerics.heat_coupling stepped) or "quasi_static [dT X] [tol Y] [pred N] [ramp R] [path]"
+(temperature_increment X, residual_tolerance Y, predictor_steps N, ramp_transits R, path:
+return_mapping path); either
 may add "dtf F" (time.dt_fraction F). Each runs as a whole ``mdsph simulate`` process (wall
 time measured), or is reused when its directory holds a finished run with the same settings
 (--rerun: always run).
@@ -45,11 +46,13 @@ def settings(variant: str) -> list[str]:
     if w[0] != "quasi_static":
         raise SystemExit(f"unknown variant {variant!r}")
     out = ["time.mechanics=quasi_static"] + common
-    keys = {"dT": "temperature_increment", "tol": "residual_tolerance", "pred": "predictor_steps", "shock": "shock_transits", "ramp": "ramp_transits",
+    keys = {"dT": "temperature_increment", "tol": "residual_tolerance", "pred": "predictor_steps", "shock": "shock_transits", "ramp": "ramp_transits", "sub": "return_substeps", "check": "check_steps",
             "cfl": "cfl"}
     for k, key in keys.items():
         if k in w:
             out.append(f"numerics.quasi_static.{key}={w[w.index(k) + 1]}")
+    if "path" in w:       # the J2 return at every relaxation step (numerics.quasi_static.return_mapping)
+        out.append("numerics.quasi_static.return_mapping=path")
     return out
 
 

@@ -38,7 +38,7 @@ from .kernels.heat import boundary_heat_power, conduction_rate, explicit_heat_st
 from .kernels.lucy import lucy_w
 from .kernels.solid import (adiabatic_sound_speed, cauchy_stress, lattice_gradient_normalisation,
                             scaled_accelerations)
-from .kernels.solid_args import FusedScratch, SchemeParams, SolidMaterial, SolidState
+from .kernels.solid_args import FusedScratch, SchemeParams, SolidMaterial, SolidState, step_return_mapping
 from .kernels.solid_step import leapfrog_step, work_arrays
 from .neighbours import build_neighbour_slots, slot_pairs
 from .particles import ParticleSet
@@ -186,6 +186,7 @@ class CoupledSystem:
             s_m=nm_.inertia_scaling, gravity=self.gravity))
         self.scratch = tuple(FusedScratch(P=self.P, Q=self.Q, acc=self.acc, drho=self.drho, L=self.L,
                                           te_sum=self.te_sum))
+        self.step_return = step_return_mapping()     # the J2 return at every step
         self.rebuilds = 0
         self.last_dt = None
         self.heat_rebuilds = 0
@@ -308,7 +309,7 @@ class CoupledSystem:
             self.v_schedule.apply(self.v_fixed, st.t + 0.5 * dt)
         # state, neighbours and velocity BC are taken afresh: restore() and rebuild() rebind them
         leapfrog_step(st.solid_state(), self.material, (self.nbr, self.cnt), self.scheme,
-                      (self.v_fixed_mask, self.v_fixed, self.any_fixed_v), dt, self.scratch)
+                      (self.v_fixed_mask, self.v_fixed, self.any_fixed_v), dt, self.scratch, self.step_return)
         # the fused step added dt te_coef_i te_sum_i to T_i: book that energy
         self.ledger["thermoelastic_J"] += dt * float(np.dot(self.te_energy_weight, self.te_sum))
         st.t += dt

@@ -12,7 +12,10 @@ during the relaxation. The relaxation stops when the equilibrium residual
 max_i |f_i| h / sigma_ref (f_i: out-of-balance force density at rest, sigma_ref: the largest
 in-plane Cauchy stress magnitude, at least the largest thermal stress 3 K alpha |T - T0|
 times 1e-3) is below ``residual_tolerance``; a macro-step that does not reach it within
-``max_relaxation_steps`` is recorded (and raises when ``strict``).
+``max_relaxation_steps`` is recorded (and raises when ``strict``). The J2 return of the
+elastic-perfectly plastic particles is taken once per increment, on its trial stress, at
+equilibrium (``return_mapping: increment``; ``path``: at every relaxation step), so the
+relaxation's pseudo-time path does not flow plastically (``kernels.quasi_static``).
 
 Why dynamic relaxation and not an assembled Newton solve: docs/speed-accuracy.md.
 """
@@ -25,9 +28,10 @@ import numpy as np
 
 from mdsph.errors import InstabilityError
 
-from .kernels.quasi_static import force_residual, relax_kinetic_damping
+from .kernels.quasi_static import (commit_return, force_residual, relax_kinetic_damping, relaxation_check,
+                                   returned_stress)
 from .kernels.solid import cauchy_stress, scaled_accelerations
-from .kernels.solid_args import FusedScratch, SchemeParams, SolidMaterial, SolidState, VelocityBC
+from .kernels.solid_args import FusedScratch, ReturnMapping, SchemeParams, SolidMaterial, SolidState, VelocityBC
 from .kernels.solid_step import work_arrays
 from .neighbours import build_neighbour_slots
 
@@ -117,8 +121,14 @@ class QuasiStaticSolver:
         self.sigma_th = np.zeros(n)
         self.cs = np.zeros(n)
         self.res = np.zeros(n)
+        # return_mapping increment: S is the increment's elastic trial stress during a relaxation
+        # (its J2 return, S_ret, gives the forces) and the return is booked at equilibrium
+        self.deferred = self.qs.return_mapping == "increment"
+        self.substeps = self.qs.return_substeps
+        self.S_ret = np.zeros((n, 3, 3))
         self.all_fixed = np.ones((n, 3), dtype=bool)
         self.last_dx, self.last_dt_macro = None, 0.0
+        self.last_dT = self.cur_dT = 0.0
         self.zero_v = np.zeros((n, 3))
         self.skin = nm.skin * ps.h
         # argument groups of the relaxation kernel (plain tuples: kernels.solid_args)
@@ -156,6 +166,9 @@ class QuasiStaticSolver:
         self.T = np.ascontiguousarray(st.T[i])
         self.plastic = np.ascontiguousarray(st.plastic[i])
         self.eps_p = np.ascontiguousarray(st.eps_p[i])
+        self.S_base = self.S.copy()                  # start of the load increment (deferred return)
+        self.ret = tuple(ReturnMapping(deferred=self.deferred, S_base=self.S_base, substeps=self.substeps))
+        self.step_return = tuple(ReturnMapping(deferred=False, S_base=self.S_base, substeps=1))
 
     def state(self) -> tuple:
         """The state group of the step kernels (kernels.solid_args.SolidState): ``gather``
@@ -180,11 +193,16 @@ class QuasiStaticSolver:
         self.x_build = self.x.copy()
 
     # ------------------------------------------------------------ residual
-    def residual(self) -> tuple[float, dict]:
-        """Equilibrium residual at rest: max_i |f_i| h / sigma_ref, and the force balance
-        (sum of free forces, sum of reactions on prescribed components)."""
+    def residual_value(self) -> tuple[float, float, bool]:
+        """Equilibrium residual at rest, max_i |f_i| h / sigma_ref, with the largest displacement
+        since the neighbour build [m] and whether the state is finite (one kernel pass over the
+        state besides the force evaluation: the relaxation checks it every ``check_steps``)."""
         ps, nm = self.ps, self.nm
-        cauchy_stress(self.S, self.rho, self.rho0, self.K, self.alpha, self.T, self.T0, self.mech, self.p,
+        S = self.S
+        if self.deferred:
+            returned_stress(self.S, self.S_base, self.substeps, self.yield_stress, self.model, self.S_ret)
+            S = self.S_ret
+        cauchy_stress(S, self.rho, self.rho0, self.K, self.alpha, self.T, self.T0, self.mech, self.p,
                       self.sigma, self.sigma_th)
         scaled_accelerations(self.x, self.zero_v, self.rho, self.mass, self.sigma, self.p, self.E, self.K,
                              self.alpha, self.T0, self.c_v, self.mech, self.nbr, self.cnt, ps.h, ps.dim,
@@ -192,18 +210,24 @@ class QuasiStaticSolver:
                              self.system.gravity, 0.0, nm.inertia_scaling, self.cs, self.acc, self.system.gnorm,
                              self.system.particle_correction, self.fixed_mask, self.A)
         force_residual(self.acc, self.rho, nm.inertia_scaling, self.fixed_mask, self.res)
-        d = ps.dim
-        plane = self.sigma[:, :d, :d]
-        s_ref = float(np.max(np.abs(plane))) if self.n else 0.0
-        s_th = float(np.max(np.abs(self.sigma_th))) if self.n else 0.0
-        s_ref = max(s_ref, 1e-3 * s_th, 1e-30)
-        r = float(self.res.max()) * ps.h / s_ref if self.n else 0.0
-        force = (self.mass * nm.inertia_scaling)[:, None] * self.acc      # N per unit depth^(3-d)
+        if not self.n:
+            return 0.0, 0.0, True
+        s_max, th_max, r_max, moved, finite = relaxation_check(self.sigma, self.sigma_th, self.res, self.x,
+                                                               self.x_build, self.S, ps.dim)
+        self.s_ref = max(s_max, 1e-3 * th_max, 1e-30)
+        return r_max * ps.h / self.s_ref, moved, finite
+
+    def residual(self) -> tuple[float, dict]:
+        """Equilibrium residual at rest: max_i |f_i| h / sigma_ref, and the force balance
+        (sum of free forces, sum of reactions on prescribed components)."""
+        r, _, _ = self.residual_value()
+        d = self.ps.dim
+        force = (self.mass * self.nm.inertia_scaling)[:, None] * self.acc      # N per unit depth^(3-d)
         free = np.where(self.fixed_mask, 0.0, force)[:, :d].sum(axis=0)
         reac = np.where(self.fixed_mask, force, 0.0)[:, :d].sum(axis=0)
         gross = float(np.sum(np.abs(force[:, :d]))) + 1e-300
-        return r, {"sigma_ref_Pa": s_ref, "free_force_sum": free.tolist(), "reaction_sum": reac.tolist(),
-                   "net_force_over_gross": float(np.linalg.norm(free + reac) / gross)}
+        return r, {"sigma_ref_Pa": self.s_ref if self.n else 1e-30, "free_force_sum": free.tolist(),
+                   "reaction_sum": reac.tolist(), "net_force_over_gross": float(np.linalg.norm(free + reac) / gross)}
 
     # ------------------------------------------------------------ one equilibrium
     def shock(self) -> int:
@@ -215,7 +239,8 @@ class QuasiStaticSolver:
         if nsteps <= 0:
             return 0
         relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme, self.held, self.dt,
-                              self.scratch, nsteps, 0.0, False)
+                              self.scratch, self.step_return, nsteps, 0.0, False)
+        self.S_base[:] = self.S                 # the deferred return starts from the shock's state
         if np.max(np.linalg.norm(self.x - self.x_build, axis=1)) > 0.5 * self.skin:
             self.rebuild()
         return nsteps
@@ -226,20 +251,22 @@ class QuasiStaticSolver:
         steps = self.shock() if shock else 0
         resets = 0
         ke = 0.0
-        r, bal = self.residual()
+        r, _, _ = self.residual_value()
         while r > qs.residual_tolerance and steps < qs.max_relaxation_steps:
             ke, rs = relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme,
-                                           self.held, self.dt, self.scratch, chunk, ke)
+                                           self.held, self.dt, self.scratch, self.ret, chunk, ke)
             steps += chunk
             resets += rs
-            if not np.isfinite(self.x).all() or not np.isfinite(self.S).all():
+            r, moved, finite = self.residual_value()
+            if not finite:
                 raise InstabilityError(f"quasi-static relaxation at t = {t:.6g} s diverged (non-finite state); "
                                        f"use time.mechanics: dynamic or reduce numerics.cfl")
-            if np.max(np.linalg.norm(self.x - self.x_build, axis=1)) > 0.5 * self.skin:
+            if moved > 0.5 * self.skin:
                 self.rebuild()
-            r, bal = self.residual()
+                r, _, _ = self.residual_value()
             if self.tick is not None:
                 self.tick()
+        r, bal = self.residual()
         self.v[:] = 0.0
         self.total_steps += steps
         rec = {"time": t, "steps": steps, "resets": resets, "residual": r, **bal,
@@ -253,7 +280,8 @@ class QuasiStaticSolver:
 
     def predict(self, dt_macro: float) -> int:
         """Predictor: drive every particle along the extrapolated displacement increment (the
-        last macro-step's, scaled by dt_macro / its dt; prescribed components by v dt_macro)
+        last macro-step's, scaled by the ratio of the largest temperature increments, or of
+        the durations without one; prescribed components by v dt_macro)
         over ``predictor_steps`` pseudo-steps of constant velocity, through the same rate
         equations (the strain, stress and plastic updates stay consistent). Returns steps."""
         qs = self.qs
@@ -262,7 +290,14 @@ class QuasiStaticSolver:
             return 0
         dx = np.zeros((self.n, 3))
         if self.last_dx is not None and self.last_dt_macro > 0:
-            dx[:] = self.last_dx * (qs.predictor_factor * dt_macro / self.last_dt_macro)
+            # the thermal part of the increment scales with the temperature increment (the
+            # macro-steps are triggered by it; their durations grow as the diffusion slows), a
+            # purely mechanical one with time
+            if self.last_dT > 0 and self.cur_dT > 0:
+                ratio = self.cur_dT / self.last_dT
+            else:
+                ratio = dt_macro / self.last_dt_macro
+            dx[:] = self.last_dx * (qs.predictor_factor * ratio)
         if self.any_fixed:
             dx[self.fixed_mask] = dt_macro * self.v_target[self.fixed_mask]
         if not dx.any():
@@ -271,7 +306,7 @@ class QuasiStaticSolver:
         self.v[:] = v_drive
         driven = tuple(VelocityBC(fixed_mask=self.all_fixed, fixed_v=v_drive, any_fixed=True))
         relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme, driven, self.dt,
-                              self.scratch, npred, 0.0)
+                              self.scratch, self.ret, npred, 0.0)
         self.v[:] = 0.0
         return npred
 
@@ -296,7 +331,7 @@ class QuasiStaticSolver:
             self.T[:] = base
             n_j = nsteps * j // pieces - done
             ke, _ = relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme, self.held,
-                                          self.dt, self.scratch, n_j, ke)
+                                          self.dt, self.scratch, self.ret, n_j, ke)
             done += n_j
             te += self.T - base
         return done, te
@@ -327,15 +362,20 @@ class QuasiStaticSolver:
                 self.total_steps += n_ramp
             self.T[:] = T_k + te_ramp
             x_k = self.x.copy()
+            self.cur_dT = float(np.max(np.abs(T_now - T_eq))) / m
             npred = self.predict(dt_macro / m)
             self.total_steps += npred
             rec = self.relax(st.t, shock=shock)
+            if self.deferred:     # the increment's return mapping, at its equilibrium
+                rec["yielded"] = int(commit_return(self.S, self.S_base, self.substeps, self.eps_p, self.plastic,
+                                                   self.mu, self.yield_stress, self.model))
             rec["predictor_steps"] = npred
             rec["increment"] = [k, m]
             booked += self.T - T_k
             if dt_macro > 0:
                 self.last_dx = self.x - x_k
                 self.last_dt_macro = dt_macro / m
+                self.last_dT = self.cur_dT
             recs.append(rec)
         self.T[:] = T_now + booked
         self.scatter(st, T_now, dt_macro, x_before)

@@ -314,12 +314,15 @@ class QuasiStatic(StrictModel):
                          "[K] (and at every output); a heat step that moves it more is split into equal temperature "
                          "sub-increments")
     residual_tolerance: PositiveFloat = Field(
-        1e-2, description="equilibrium reached when max_i |f_i| h / sigma_ref is below this (f_i: out-of-balance "
-                          "force density at rest, sigma_ref: largest in-plane stress magnitude)")
+        1e-3, description="equilibrium reached when max_i |f_i| h / sigma_ref is below this (f_i: out-of-balance "
+                          "force density at rest, sigma_ref: largest in-plane stress magnitude); with the increment "
+                          "return mapping this sets the plastic field's accuracy (bare plate: 1e-3 0.7 %, 2e-3 1.1 %, "
+                          "1e-2 4.4 % of the von Mises peak: docs/speed-accuracy.md)")
     max_relaxation_steps: PositiveInt = Field(20000, description="relaxation steps per macro-step at most")
     cfl: float = Field(0.3, gt=0.0, le=1.0, description="pseudo-time step of the relaxation: cfl h / c")
-    predictor_steps: int = Field(0, ge=0, description="pseudo-steps driving the extrapolated displacement increment "
-                                                      "before each relaxation (0: relax from rest)")
+    predictor_steps: int = Field(20, ge=0, description="pseudo-steps driving the extrapolated displacement increment "
+                                                       "before each relaxation (0: relax from rest; 20 halves the "
+                                                       "relaxation steps at residual 1e-3 on the plates)")
     predictor_factor: float = Field(1.0, gt=0.0, le=1.0, description="fraction of the extrapolated increment driven")
     ramp_transits: float = Field(
         0.0, ge=0.0, description="each temperature sub-increment is ramped in linearly over this many wave transit "
@@ -331,6 +334,15 @@ class QuasiStatic(StrictModel):
         3.0, ge=0.0, description="the step load at t = 0 (held faces, initial temperature away from T0) runs this many "
                                  "wave transit times of plain explicit dynamics before its relaxation (its overshoot "
                                  "and plastic flow are dynamic); 0: relax it quasi-statically")
+    return_mapping: Literal["increment", "path"] = Field(
+        "increment", description="J2 return of the elastic-perfectly plastic solid: 'increment' returns each load "
+                                 "increment's elastic trial stress once (backward-Euler return mapping, as an "
+                                 "implicit solver does: the equilibrium does not depend on the relaxation's "
+                                 "pseudo-time path); 'path' returns at every relaxation step (the relaxation's "
+                                 "overshoot then flows plastically: docs/speed-accuracy.md)")
+    return_substeps: PositiveInt = Field(
+        8, description="return_mapping increment: the return is integrated along the increment's straight "
+                       "stress path in this many radially returned pieces (1: backward Euler)")
     check_steps: PositiveInt = Field(25, description="relaxation steps between residual checks")
     heat_chunk: PositiveInt = Field(1, description="heat sub-steps between macro-step checks")
     strict: bool = Field(False, description="raise when a macro-step misses the tolerance (else recorded in the summary)")

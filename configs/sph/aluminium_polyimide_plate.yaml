@@ -40,6 +40,10 @@ numerics:
   damping: 0.0                 # dynamic relaxation (damping > 0) lags the quasi-static path: see docs/insulation.md
   beta1: 0.5
   beta2: 0.5
+  quasi_static:
+    residual_tolerance: 2.0e-3   # (default 1e-3) the 4x finer aluminium lattice of the bare plate's: 1e-3 takes 26k
+                                 # relaxation steps (~57 s), 2e-3 19k (~48 s), von Mises 1.26 % vs 1.29 % of its peak
+                                 # against a converged reference (docs/speed-accuracy.md)
 probes:
   - {name: midline, kind: line, start: [0.0, 0.0625], end: [0.5, 0.0625]}
   - {name: interface_aluminium, kind: point, point: [0.05, 0.0625]}

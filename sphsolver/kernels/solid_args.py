@@ -15,6 +15,7 @@ their arguments are what each loop reads.
 """
 from collections import namedtuple
 
+import numpy as np
 from numba import njit
 
 # Evolving per-particle state, advanced in place by a step (sphsolver.coupled.CoupledState):
@@ -46,6 +47,20 @@ SchemeParams = namedtuple("SchemeParams", "h dim correct gnorm particle beta1 be
 # Prescribed velocity components: fixed_mask (N, 3) bool, fixed_v (N, 3) [m/s], any_fixed (bool:
 # False skips the mask in the kick).
 VelocityBC = namedtuple("VelocityBC", "fixed_mask fixed_v any_fixed")
+
+# J2 return of the elastic-perfectly plastic particles (model 2): deferred (bool: False, the
+# return at every step; True, S holds a load increment's elastic trial stress, and the stress
+# the forces see is the return integrated along the straight path from the increment's start
+# S_base (N, 3, 3) to S in ``substeps`` equal pieces, each radially returned: the quasi-static
+# driver's return mapping), S_base and substeps (int >= 1; unused when not deferred).
+ReturnMapping = namedtuple("ReturnMapping", "deferred S_base substeps")
+
+
+def step_return_mapping():
+    """The ReturnMapping group of a step that returns at every step (the dynamic solver), as a
+    plain tuple."""
+    return tuple(ReturnMapping(deferred=False, S_base=np.zeros((1, 3, 3)), substeps=1))
+
 
 # Work arrays and outputs of the fused step (contents on return: acc = a^n, drho/dt, l and
 # -div v of the step): packed momentum rows P and kinematics rows Q (kernels.solid_step

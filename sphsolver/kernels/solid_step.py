@@ -34,7 +34,7 @@ from numba import njit, prange
 
 from .lucy import lucy_alpha
 from .solid import gradient_correction_inverse, sym3_inverse_times
-from .solid_args import FusedScratch, Neighbours, SchemeParams, SolidMaterial, SolidState, VelocityBC
+from .solid_args import FusedScratch, Neighbours, ReturnMapping, SchemeParams, SolidMaterial, SolidState, VelocityBC
 
 # packed momentum rows: x, v, A = sigma B/rho^2 (full: not symmetric with the particle correction), |p|/rho^2, c, rho, m
 # (m = 0 if thermal-only)
@@ -45,15 +45,51 @@ KIN_WIDTH_2D = 6    # x0 x1 v0 v1 m V
 KIN_WIDTH_3D = 8    # x0 x1 x2 v0 v1 v2 m V
 
 
+@njit(cache=True, inline="always")
+def return_scale(S, yield_stress, i):
+    """J2 radial-return factor min(1, sigma_y / sigma_eq) of particle i's deviatoric stress S[i]
+    (sigma_eq = sqrt(3/2 S:S)) for an elastic-perfectly plastic material of yield stress sigma_y [Pa]."""
+    s00 = S[i, 0, 0]; s11 = S[i, 1, 1]; s22 = S[i, 2, 2]
+    s01 = S[i, 0, 1]; s02 = S[i, 0, 2]; s12 = S[i, 1, 2]
+    seq = math.sqrt(1.5 * (s00 * s00 + s11 * s11 + s22 * s22 + 2.0 * (s01 * s01 + s02 * s02 + s12 * s12)))
+    return yield_stress / seq if seq > yield_stress else 1.0
+
+
+@njit(cache=True, inline="always")
+def increment_return(S, S_base, yield_stress, substeps, i):
+    """J2 perfect plasticity integrated along the straight deviatoric-stress path of a load
+    increment, from the increment's start S_base[i] to its elastic trial S[i], in ``substeps``
+    equal pieces each radially returned (1: the backward-Euler return of the whole increment).
+    Returns the six components s00 s11 s22 s01 s02 s12 [Pa] and sum_k (sigma_eq,k - sigma_y)
+    [Pa] (the equivalent plastic strain grows by it over 3 mu)."""
+    b00 = S_base[i, 0, 0]; b11 = S_base[i, 1, 1]; b22 = S_base[i, 2, 2]
+    b01 = S_base[i, 0, 1]; b02 = S_base[i, 0, 2]; b12 = S_base[i, 1, 2]
+    f = 1.0 / substeps
+    d00 = (S[i, 0, 0] - b00) * f; d11 = (S[i, 1, 1] - b11) * f; d22 = (S[i, 2, 2] - b22) * f
+    d01 = (S[i, 0, 1] - b01) * f; d02 = (S[i, 0, 2] - b02) * f; d12 = (S[i, 1, 2] - b12) * f
+    flow = 0.0
+    for k in range(substeps):
+        b00 += d00; b11 += d11; b22 += d22; b01 += d01; b02 += d02; b12 += d12
+        seq = math.sqrt(1.5 * (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (b01 * b01 + b02 * b02 + b12 * b12)))
+        if seq > yield_stress:
+            sc = yield_stress / seq
+            b00 *= sc; b11 *= sc; b22 *= sc; b01 *= sc; b02 *= sc; b12 *= sc
+            flow += seq - yield_stress
+    return b00, b11, b22, b01, b02, b12, flow
+
+
 @njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
 def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s_m, wide, P,
-                      nbr, h, dim, particle, gnorm, held):
+                      nbr, h, dim, particle, gnorm, held, yield_stress, model, deferred_return, S_base, substeps):
     """Cauchy stress sigma = S - [K (rho/rho0 - 1) + 3 K alpha (T - T0)] I (paper EOS and
     thermal term) as A = sigma B / rho^2 (B = M_i^-1, the particle's gradient correction, when
     ``particle``; else gnorm I: see ``kernels.solid.corrected_stress_over_rho2``), the adiabatic
     wave speed c = sqrt([E + (3 K alpha)^2 T0/(rho c_v)]/(rho s_m)) and |p|/rho^2, packed per
     particle (particles with a prescribed velocity, ``held``: the mean B of their free neighbours). ``wide``
-    False: the 2D layout (MOM_WIDTH_2D), True: 3D (MOM_WIDTH_3D)."""
+    False: the 2D layout (MOM_WIDTH_2D), True: 3D (MOM_WIDTH_3D). ``deferred_return``: S holds the
+    elastic trial stress of a load increment (``advance_particles`` with ``deferred_return``) and
+    the stress packed for the elastic-perfectly plastic particles (model 2) is its return,
+    ``increment_return`` from S_base in ``substeps`` pieces."""
     n = x.shape[0]
     width = nbr.shape[1]
     kfac = 12.0 * lucy_alpha(h, dim) / (h * h)
@@ -79,13 +115,18 @@ def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s
                                                                        dim, kfac, inv_h, gnorm)
         else:
             b00 = gnorm; b01 = 0.0; b02 = 0.0; b11 = gnorm; b12 = 0.0; b22 = gnorm
-        s00 = (S[i, 0, 0] - iso) * ri2
-        s11 = (S[i, 1, 1] - iso) * ri2
-        s01 = S[i, 0, 1] * ri2
+        if deferred_return and model[i] == 2:          # the increment's return of the trial S
+            r00, r11, r22, r01, r02, r12, _ = increment_return(S, S_base, yield_stress[i], substeps, i)
+        else:
+            r00 = S[i, 0, 0]; r11 = S[i, 1, 1]; r22 = S[i, 2, 2]
+            r01 = S[i, 0, 1]; r02 = S[i, 0, 2]; r12 = S[i, 1, 2]
+        s00 = (r00 - iso) * ri2
+        s11 = (r11 - iso) * ri2
+        s01 = r01 * ri2
         if wide:
-            s22 = (S[i, 2, 2] - iso) * ri2
-            s02 = S[i, 0, 2] * ri2
-            s12 = S[i, 1, 2] * ri2
+            s22 = (r22 - iso) * ri2
+            s02 = r02 * ri2
+            s12 = r12 * ri2
             P[i, 0] = x[i, 0]; P[i, 1] = x[i, 1]; P[i, 2] = x[i, 2]
             P[i, 3] = v[i, 0]; P[i, 4] = v[i, 1]; P[i, 5] = v[i, 2]
             P[i, 6] = s00 * b00 + s01 * b01 + s02 * b02           # a00
@@ -410,13 +451,16 @@ def density_rate_and_velocity_gradient_packed(Q, rho, nbr, mech, h, dim, correct
 
 @njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
 def advance_particles(L, drho, te_sum, dt, mech, x, v, rho, S, strain, T, plastic, eps_p, mu, nu, yield_stress,
-                      model, nl_a, nl_b, te_coef):
+                      model, nl_a, nl_b, te_coef, deferred_return):
     """What each particle does with its own velocity gradient l_i: the Jaumann update
     S += dt [2 mu dev(eps_dot) + S omega^T + omega S] (explicit formulas for the symmetric S)
     with the model's modulus / J2 return (as ``kernels.solid.update_deviatoric_stress``),
     strain += dt eps_dot, rho += dt drho/dt, T += dt 3 K alpha T0/(rho c) (-div v), x += dt v.
     Thermal-only particles only drift. (A separate pass: fused into the pair pass it measured
-    slower, 1.8 vs 1.2 + 0.36 ms on the 171 x 171 scene.)"""
+    slower, 1.8 vs 1.2 + 0.36 ms on the 171 x 171 scene.) ``deferred_return``: no J2 return here;
+    S accumulates the elastic trial stress of a load increment, whose return the stress pack
+    applies and ``kernels.quasi_static.commit_return`` books (backward-Euler return mapping of
+    the increment: the quasi-static driver)."""
     n = x.shape[0]
     for i in prange(n):
         if mech[i]:
@@ -453,7 +497,7 @@ def advance_particles(L, drho, te_sum, dt, mech, x, v, rho, S, strain, T, plasti
             s01 += dt * r01; s02 += dt * r02; s12 += dt * r12
             trs = (s00 + s11 + s22) / 3.0   # keep S exactly deviatoric against round-off drift
             s00 -= trs; s11 -= trs; s22 -= trs
-            if model[i] == 2:
+            if model[i] == 2 and not deferred_return:
                 seq = math.sqrt(1.5 * (s00 * s00 + s11 * s11 + s22 * s22
                                        + 2.0 * (s01 * s01 + s02 * s02 + s12 * s12)))
                 if seq > yield_stress[i]:
@@ -478,24 +522,29 @@ def advance_particles(L, drho, te_sum, dt, mech, x, v, rho, S, strain, T, plasti
 
 
 @njit(cache=True)
-def leapfrog_step(state, material, neighbours, scheme, bc, dt, scratch):
+def leapfrog_step(state, material, neighbours, scheme, bc, dt, scratch, ret):
     """One leapfrog step of the solid (docs/tmc-sph.md), in place:
     sigma^n -> a^n -> v^{n+1/2} -> (l, drho, div v) on (x^n, v^{n+1/2}) -> rho, S, T, x at n+1.
     The groups (plain tuples, fields as named in ``kernels.solid_args``): ``state``
     SolidState (advanced in place), ``material`` SolidMaterial, ``neighbours`` Neighbours (all
     slots are read: ``cnt`` is not used), ``scheme`` SchemeParams, ``bc`` VelocityBC,
     ``scratch`` FusedScratch (``P``, ``Q``: work arrays of MOM_WIDTH_* / KIN_WIDTH_* columns, 3D
-    widths when dim = 3; see ``work_arrays``)."""
+    widths when dim = 3; see ``work_arrays``), ``ret`` ReturnMapping (deferred: the J2 return
+    of the elastic-perfectly plastic particles is integrated over the load increment's trial
+    stress, see ``advance_particles``, instead of step by step)."""
     st = SolidState(*state)
     mat = SolidMaterial(*material)
     nbr = Neighbours(*neighbours).nbr
     sp = SchemeParams(*scheme)
     b = VelocityBC(*bc)
     w = FusedScratch(*scratch)
+    rm = ReturnMapping(*ret)
+    deferred_return = rm.deferred
     mech, h, dim = mat.mech, sp.h, sp.dim
     wide = dim == 3
     pack_stress_state(st.x, st.v, st.rho, mat.mass, st.S, st.T, mat.rho0, mat.K, mat.alpha, mat.T0, mat.E,
-                      mat.c_v, mech, sp.s_m, wide, w.P, nbr, h, dim, sp.particle, sp.gnorm, b.fixed_mask)
+                      mat.c_v, mech, sp.s_m, wide, w.P, nbr, h, dim, sp.particle, sp.gnorm, b.fixed_mask,
+                      mat.yield_stress, mat.model, deferred_return, rm.S_base, rm.substeps)
     if wide:
         momentum_and_kick_3d(w.P, nbr, mech, h, dim, sp.beta1, sp.beta2, sp.gamma, sp.nbar, sp.w_dp, sp.gravity,
                              sp.damping, sp.s_m, st.v, b.fixed_mask, b.fixed_v, b.any_fixed, dt, w.acc, w.Q,
@@ -506,7 +555,8 @@ def leapfrog_step(state, material, neighbours, scheme, bc, dt, scratch):
                              sp.gnorm)
     density_rate_and_velocity_gradient_packed(w.Q, st.rho, nbr, mech, h, dim, sp.correct, w.L, w.drho, w.te_sum)
     advance_particles(w.L, w.drho, w.te_sum, dt, mech, st.x, st.v, st.rho, st.S, st.strain, st.T, st.plastic,
-                      st.eps_p, mat.mu, mat.nu, mat.yield_stress, mat.model, mat.nl_a, mat.nl_b, mat.te_coef)
+                      st.eps_p, mat.mu, mat.nu, mat.yield_stress, mat.model, mat.nl_a, mat.nl_b, mat.te_coef,
+                      deferred_return)
 
 
 def work_arrays(n: int, dim: int) -> tuple[np.ndarray, np.ndarray]:

@@ -279,7 +279,7 @@ def test_the_heat_ledger_books_the_thermoelastic_energy_under_compression():
     assert te == pytest.approx(float(np.sum(system.heat_capacity_h)) * rate * dt * n, rel=2e-3)
 
 
-@pytest.mark.parametrize("mechanics", ["dynamic", "quasi_static", "quasi_static_ramp"])
+@pytest.mark.parametrize("mechanics", ["dynamic", "quasi_static", "quasi_static_ramp", "quasi_static_path"])
 def test_coupled_runs_close_their_energy_ledger(mechanics, tmp_path):
     """A coupled run's ledger E(t) - E(0) = boundary + sources + thermoelastic holds to round-off
     (<= 1e-9, measured ~1e-14) in both mechanics paths, and the thermoelastic term is needed
@@ -290,7 +290,9 @@ def test_coupled_runs_close_their_energy_ledger(mechanics, tmp_path):
     path = CONFIGS / "sph" / "aluminium_plate.yaml"
     end = 0.2 if mechanics == "dynamic" else 2.0
     ramp = ["numerics.quasi_static.ramp_transits=2"] if mechanics.endswith("_ramp") else []  # the ramp's own term
-    mode = mechanics.removesuffix("_ramp")
+    if mechanics.endswith("_path"):           # the J2 return at every relaxation step
+        ramp = ["numerics.quasi_static.return_mapping=path"]
+    mode = mechanics.removesuffix("_ramp").removesuffix("_path")
     sc, _ = load_config(path, Scene, ["resolution.dx=0.01", f"time.end={end}", f"time.outputs=[{end / 2}]",
                                       f"time.mechanics={mode}", "output_vtu=false", "analysis.plot_probes=[]",
                                       "analysis.plot_fields=[]", *ramp])

@@ -238,28 +238,34 @@ def _bare_plate(tmp_path, tag, sets):
     return out, res
 
 
-def test_bare_plate_plastic_field_quasi_static_with_a_load_ramp_matches_the_converged_dynamic_run(tmp_path):
+def test_bare_plate_plastic_field_quasi_static_increment_return_matches_the_converged_dynamic_run(tmp_path):
     """The elastic-plastic bare plate, dx 10 mm, 0-0.5 s (its largest plastic transient).
     Reference: the explicit dynamic solver at the paper's inertia with the continuous heat
     coupling, converged in the heat step (dt_fraction 0.05 against 0.02: 0.68 % von Mises,
-    docs/speed-accuracy.md). The quasi-static path with 2 K increments, residual 1e-3 and each
-    increment ramped in over 3 transit times stays within 1.5 % of the von Mises peak (measured
-    0.7 % to 2 s); the same path with the increments applied as jumps is more than twice as far
-    (measured 5.4 %): the jump's overshoot is plastic flow the slow load never makes."""
+    docs/speed-accuracy.md). With the increment return mapping (the default: each increment's
+    trial stress returned once at equilibrium, so the relaxation's overshoot does not flow) the
+    quasi-static path with 2 K increments and residual 1e-3 stays within 1.5 % of the von Mises
+    peak (measured 0.65 %); with the return at every relaxation step (return_mapping path)
+    the same increments are more than twice as far (measured 5.4 %): the relaxation's
+    overshoot is plastic flow the slow load never makes. A ramp over 3 transits brings the path
+    mode back (measured 0.69 %), at twice the steps."""
     from sphsolver.compare_runs import probe_deviation
 
     ref, _ = _bare_plate(tmp_path, "dynamic", ["time.mechanics=dynamic", "numerics.inertia_scaling=1"])
     common = ["time.mechanics=quasi_static", "numerics.quasi_static.temperature_increment=2",
               "numerics.quasi_static.residual_tolerance=1e-3"]
-    ramp, res = _bare_plate(tmp_path, "ramp", common + ["numerics.quasi_static.ramp_transits=3"])
-    jump, _ = _bare_plate(tmp_path, "jump", common + ["numerics.quasi_static.ramp_transits=0"])
-    d_ramp, d_jump = probe_deviation(ramp, ref), probe_deviation(jump, ref)
-    print({k: round(v["relative_to_peak"], 4) for k, v in d_ramp.items()},
-          {k: round(v["relative_to_peak"], 4) for k, v in d_jump.items()})
+    inc, res = _bare_plate(tmp_path, "increment", common)
+    path, _ = _bare_plate(tmp_path, "path", common + ["numerics.quasi_static.return_mapping=path"])
+    ramp, _ = _bare_plate(tmp_path, "ramp", common + ["numerics.quasi_static.return_mapping=path",
+                                                      "numerics.quasi_static.ramp_transits=3"])
+    d_inc, d_path, d_ramp = (probe_deviation(r, ref) for r in (inc, path, ramp))
+    for d in (d_inc, d_path, d_ramp):
+        print({k: round(v["relative_to_peak"], 4) for k, v in d.items()})
     assert res["quasi_static"]["all_converged"]
-    assert d_ramp["temperature"]["relative_to_peak"] < 1e-3
-    assert d_ramp["von_mises_stress"]["relative_to_peak"] < 0.015
-    peak = d_ramp["von_mises_stress"]["peak_ref"]
-    for comp in ("stress_xx", "stress_yy", "stress_zz"):
-        assert d_ramp[comp]["max_abs"] < 0.02 * peak, comp
-    assert d_jump["von_mises_stress"]["relative_to_peak"] > 2 * d_ramp["von_mises_stress"]["relative_to_peak"]
+    assert d_inc["temperature"]["relative_to_peak"] < 1e-3
+    for d in (d_inc, d_ramp):
+        assert d["von_mises_stress"]["relative_to_peak"] < 0.015
+        peak = d["von_mises_stress"]["peak_ref"]
+        for comp in ("stress_xx", "stress_yy", "stress_zz"):
+            assert d[comp]["max_abs"] < 0.02 * peak, comp
+    assert d_path["von_mises_stress"]["relative_to_peak"] > 2 * d_inc["von_mises_stress"]["relative_to_peak"]

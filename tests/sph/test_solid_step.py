@@ -13,7 +13,7 @@ import pytest
 from sphsolver.kernels.lucy import lucy_w
 from sphsolver.kernels.solid import mechanical_step
 from sphsolver.kernels.solid_args import (FusedScratch, ReferenceScratch, SchemeParams, SolidMaterial, SolidState,
-                                          VelocityBC)
+                                          VelocityBC, step_return_mapping)
 from sphsolver.kernels.solid_step import leapfrog_step, work_arrays
 from sphsolver.neighbours import build_neighbour_slots
 
@@ -97,7 +97,7 @@ def run_fused(st, p, steps, dt, correct, beta, gamma, damping, s_m, gravity, **k
     w = FusedScratch(P=P, Q=Q, acc=np.zeros((n, 3)), drho=np.zeros(n), L=np.zeros((n, 3, 3)), te_sum=np.zeros(n))
     args = groups(st, p, correct, beta, gamma, damping, s_m, gravity, **kw)
     for _ in range(steps):
-        leapfrog_step(*args, dt, tuple(w))
+        leapfrog_step(*args, dt, tuple(w), step_return_mapping())
     return w.acc
 
 
