@@ -316,7 +316,7 @@ class QuasiStatic(StrictModel):
     residual_tolerance: PositiveFloat = Field(
         1e-3, description="equilibrium reached when max_i |f_i| h / sigma_ref is below this (f_i: out-of-balance "
                           "force density at rest, sigma_ref: largest in-plane stress magnitude); with the increment "
-                          "return mapping this sets the plastic field's accuracy (bare plate: 1e-3 0.7 %, 2e-3 1.1 %, "
+                          "return mapping this sets the plastic field's accuracy (bare plate: 1e-3 0.5-0.7 %, 2e-3 1.1 %, "
                           "1e-2 4.4 % of the von Mises peak: docs/speed-accuracy.md)")
     max_relaxation_steps: PositiveInt = Field(20000, description="relaxation steps per macro-step at most")
     cfl: float = Field(0.3, gt=0.0, le=1.0, description="pseudo-time step of the relaxation: cfl h / c")
