@@ -130,6 +130,57 @@ def test_clamped_strip_stress_with_each_momentum_correction(dim, correction):
     assert res["momentum_correction"] == correction
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_clamped_strip_yields_to_the_perfectly_plastic_state(dim):
+    """The clamped strip, elastic-perfectly plastic (yield 30 MPa), heated by 50 K at once and
+    relaxed quasi-statically from rest (no shock phase): the elastic answer (-E alpha dT / (1 -
+    nu) = 100 MPa in plane strain, -E alpha dT = 70 MPa in 3D) is beyond yield, so the
+    interior sits on the yield surface. Plane strain: x and z are both held (eps_xx = eps_zz =
+    0) and alike, so sigma_xx = sigma_zz = -sigma_y, sigma_yy = 0, and the plastic strain
+    (-a, 2a, -a), a = alpha dT - sigma_y (1 - nu)/E, has the equivalent value 2a (unique: eps_zz
+    = 0 holds at every particle). 3D (uniaxial): sigma_xx = -sigma_y; the plastic strain of a
+    perfectly plastic bar in uniaxial stress is not unique (it may gather anywhere along the
+    bar), so only the stress is checked. With the increment return mapping (the default) the
+    relaxation ends there: stress within 0.5 % (measured -0.14 % in 2D, -0.05 % in 3D) and the
+    2D plastic strain within 2 % (measured 0.05 %). With the return at every relaxation step
+    (``path``) the relaxation's overshoot flows plastically and its rebound unloads
+    elastically: the stress ends at -11 MPa (2D) / -7 MPa (3D), off the yield surface, the
+    failure this mapping removes."""
+    E, nu, alpha, dT, L, Y = 70e9, 0.3, 2e-5, 50.0, 0.2, 30e6
+    nx, ny = 21, 7
+    dx = L / (nx - 1)
+    got = {}
+    for mode in ("increment", "path"):
+        d = strip(nx=nx, ny=ny, E=E, nu=nu, alpha=alpha, dT=dT, c=1e9, clamp=True)
+        d["materials"]["m"]["yield_stress"] = Y
+        d["materials"]["m"]["model"] = "elastic_plastic"
+        d["numerics"]["quasi_static"].update(shock_transits=0.0, return_mapping=mode, residual_tolerance=1e-6,
+                                            max_relaxation_steps=200000)
+        if dim == 3:
+            d["dimension"] = 3
+            d["bodies"][0]["box"] = {"lower": [0.0, 0.0, 0.0], "upper": [L, (ny - 1) * dx, (ny - 1) * dx]}
+            for b in d["velocity_boundaries"]:
+                b["velocity"] = [0.0, None, None]
+        out = Path(tempfile.mkdtemp(prefix="mdsph-qs-"))
+        res = run_scene(validate(Scene, d, "<test>"), out, quiet=True)["results"]
+        with h5py.File(out / "particles.h5") as f:
+            part = f["particles/all"]
+            stress = part["stress/value"][-1]
+            eps_p = part["equivalent_plastic_strain/value"][-1]
+            x0 = read_first_frame(part, "initial_position")
+        interior = (x0[:, 0] > 3 * dx) & (x0[:, 0] < L - 3 * dx)
+        assert res["quasi_static"]["all_converged"]
+        got[mode] = (np.median(stress[interior, 0]), np.median(stress[interior, 2]), np.median(eps_p[interior]))
+    print(got)
+    sxx, szz, ep = got["increment"]
+    if dim == 2:
+        a_p = alpha * dT - Y * (1 - nu) / E
+        assert szz == pytest.approx(-Y, rel=0.005)
+        assert ep == pytest.approx(2 * a_p, rel=0.02)
+    assert sxx == pytest.approx(-Y, rel=0.005)
+    assert abs(got["path"][0] + Y) > 5 * abs(sxx + Y)
+
+
 def test_auto_picks_quasi_static_for_the_plates_and_dynamic_for_the_paper_plate():
     from conftest import CONFIGS, load_yaml
 
