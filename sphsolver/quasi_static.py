@@ -170,6 +170,19 @@ class QuasiStaticSolver:
         self.ret = tuple(ReturnMapping(deferred=self.deferred, S_base=self.S_base, substeps=self.substeps))
         self.step_return = tuple(ReturnMapping(deferred=False, S_base=self.S_base, substeps=1))
 
+    def restore(self, q: dict, arrays: dict) -> None:
+        """The relaxation's own state from a checkpoint (``_checkpoint``): the pseudo-step and
+        the transit length of the first run (they were taken from its initial state), the
+        neighbour list rebuilt from the same build positions, the predictor's last increment and
+        the relaxation records."""
+        self.dt, self.cs_max, self.l_max = q["dt"], q["cs_max"], q["l_max"]
+        self.total_steps = q["total_steps"]
+        self.last_dt_macro, self.last_dT = q["last_dt_macro"], q["last_dT"]
+        self.last_dx = arrays["qs_last_dx"].copy() if q["has_last_dx"] else None
+        self.relaxations = list(q["relaxations"])
+        self.x_build = arrays["qs_x_build"].copy()
+        self.nbr, self.cnt = build_neighbour_slots(self.x_build[:, :self.ps.dim], self.ps.h + self.skin)
+
     def state(self) -> tuple:
         """The state group of the step kernels (kernels.solid_args.SolidState): ``gather``
         rebinds the arrays, so it is taken afresh for each call."""
@@ -384,23 +397,71 @@ class QuasiStaticSolver:
         return recs
 
 
+def _checkpoint(system, st, solver, k: int, done: int, plan, heat_steps: int, macro: int, initial: bool,
+                T_eq, t_eq: float) -> tuple[dict, dict]:
+    """The quasi-static driver's whole state between macro-steps (meta, arrays): the coupled
+    state, the system's counters and ledger, the relaxation's own state (pseudo-step, neighbour
+    build positions, predictor increment, relaxation records) and the loop position (output
+    interval k, heat steps done of its plan (nsteps, dt_h, t0))."""
+    meta = {"driver": "quasi_static", "t": st.t, "step": st.step, "heat_clock": st.heat_clock, "interval": k,
+            "done": done, "plan": list(plan) if plan is not None else None, "heat_steps": heat_steps,
+            "macro": macro, "initial": initial, "t_eq": t_eq, "has_T_eq": T_eq is not None,
+            "rebuilds": system.rebuilds, "heat_rebuilds": system.heat_rebuilds,
+            "heat_substeps": system.heat_substeps, "ledger": dict(system.ledger),
+            "qs": {"dt": solver.dt, "cs_max": solver.cs_max, "l_max": solver.l_max,
+                   "total_steps": solver.total_steps, "last_dt_macro": solver.last_dt_macro,
+                   "last_dT": solver.last_dT, "has_last_dx": solver.last_dx is not None,
+                   "relaxations": solver.relaxations}}
+    arrays = {f"state_{name}": v for name, v in st.arrays().items()}
+    arrays["qs_x_build"] = solver.x_build
+    arrays["qs_last_dx"] = solver.last_dx if solver.last_dx is not None else np.zeros((solver.n, 3))
+    arrays["qs_T_eq"] = T_eq if T_eq is not None else np.zeros(solver.n)
+    return meta, arrays
+
+
 def run_quasi_static(system, st, times: list[float], on_output: Callable, on_progress: Callable | None = None,
                      on_checkpoint: Callable | None = None, frames_written: int = 0,
-                     on_tick: Callable | None = None) -> dict:
+                     on_tick: Callable | None = None, resume: tuple[dict, dict] | None = None) -> dict:
     """March the heat equation through ``times`` (outputs hit exactly) with a mechanical
-    equilibrium at every macro-step. Returns statistics (the summary's ``quasi_static``)."""
+    equilibrium at every macro-step. Returns statistics (the summary's ``quasi_static``).
+    ``on_checkpoint(meta, arrays, force)`` after every macro-step inside an output interval
+    (force False: the run record's clock decides) and after every output (force True);
+    ``resume`` (a checkpoint's meta and arrays) continues from one bit for bit."""
+    from .coupled import initial_state
+
     qs = system.numerics.quasi_static
-    system.rebuild_heat(st)                   # heat operator (the mechanics has its own list)
-    system.last_dt = None                     # outputs take st.v as it is (quasi-static velocity)
-    solver = QuasiStaticSolver(system, st)
-    solver.tick = on_tick
-    heat_dt_max = system.dt_fraction * system.thermal_limit
-    mech_idx = solver.idx
+    k0, done0, plan0 = 0, 0, None
     heat_steps = 0
     macro = 0
     initial = False
     T_eq, t_eq = None, st.t
-    for k, t_out in enumerate(times):
+    if resume is None:
+        system.rebuild_heat(st)               # heat operator (the mechanics has its own list)
+    else:
+        meta, arrays = resume
+        if meta.get("driver") != "quasi_static":
+            raise ValueError("the checkpoint was written by the dynamic driver, this run is quasi-static: "
+                             "remove checkpoint.h5 (or use --force) to start over")
+        system.rebuild_heat(initial_state(system.ps))     # the operator the run built at t = 0
+        for name in st.arrays():
+            getattr(st, name)[...] = arrays[f"state_{name}"]
+        st.t, st.step, st.heat_clock = meta["t"], meta["step"], meta["heat_clock"]
+        system.rebuilds, system.heat_rebuilds = meta["rebuilds"], meta["heat_rebuilds"]
+        system.heat_substeps = meta["heat_substeps"]
+        system.ledger = dict(meta["ledger"])
+        k0, done0, plan0 = meta["interval"], meta["done"], meta["plan"]
+        heat_steps, macro, initial, t_eq = meta["heat_steps"], meta["macro"], meta["initial"], meta["t_eq"]
+    system.last_dt = None                     # outputs take st.v as it is (quasi-static velocity)
+    solver = QuasiStaticSolver(system, st)
+    if resume is not None:
+        solver.restore(meta["qs"], arrays)
+        if meta["has_T_eq"]:
+            T_eq = arrays["qs_T_eq"].copy()
+    solver.tick = on_tick
+    heat_dt_max = system.dt_fraction * system.thermal_limit
+    mech_idx = solver.idx
+    for k in range(k0, len(times)):
+        t_out = times[k]
         if t_out > st.t and not initial:
             # equilibrium of the initial state (held faces: a step load), after the t = 0 output
             # (which shows the initial configuration, as the dynamic driver's does)
@@ -408,10 +469,14 @@ def run_quasi_static(system, st, times: list[float], on_output: Callable, on_pro
             initial = True
             T_eq, t_eq = st.T[mech_idx].copy(), st.t
         if t_out > st.t:
-            span = t_out - st.t
-            nsteps = max(1, int(math.ceil(span / heat_dt_max * (1 - 1e-12))))
-            dt_h = span / nsteps
-            t0, done = st.t, 0
+            if k == k0 and plan0 is not None:           # resumed inside this interval: its own plan
+                nsteps, dt_h, t0 = int(plan0[0]), float(plan0[1]), float(plan0[2])
+                done = done0
+            else:
+                span = t_out - st.t
+                nsteps = max(1, int(math.ceil(span / heat_dt_max * (1 - 1e-12))))
+                dt_h = span / nsteps
+                t0, done = st.t, 0
             while done < nsteps:
                 m = min(qs.heat_chunk, nsteps - done)
                 system.heat_steps(st.T, dt_h, m)
@@ -428,10 +493,17 @@ def run_quasi_static(system, st, times: list[float], on_output: Callable, on_pro
                     system.check(st)
                     if on_progress is not None:
                         on_progress(st.t)
+                    if on_checkpoint is not None and done < nsteps:
+                        st.step = heat_steps
+                        on_checkpoint(*_checkpoint(system, st, solver, k, done, (nsteps, dt_h, t0), heat_steps,
+                                                   macro, initial, T_eq, t_eq), False)
         st.step = heat_steps
         if k < frames_written:
             continue
         on_output(k, t_out, st)
+        if on_checkpoint is not None:
+            on_checkpoint(*_checkpoint(system, st, solver, k + 1, 0, None, heat_steps, macro, initial, T_eq, t_eq),
+                          True)
     rel = solver.relaxations
     worst = max(rel, key=lambda r: r["residual"]) if rel else None
     system.heat_substeps = heat_steps

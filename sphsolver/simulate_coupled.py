@@ -125,7 +125,10 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
             if mechanics == "quasi_static":
                 from .quasi_static import run_quasi_static
                 stats = run_quasi_static(system, st, times, on_output, on_progress=progress,
-                                         frames_written=len(run.frame_times), on_tick=governor.update)
+                                         frames_written=len(run.frame_times), on_tick=governor.update,
+                                         resume=run.state,
+                                         on_checkpoint=lambda meta, arrays, force: run.checkpoint(meta, arrays,
+                                                                                                  force))
             else:
                 stats = run_coupled(system, st, times, dt_user, scene.numerics.cfl, scene.time.force_dt, on_output,
                                     on_progress=progress, chunk=scene.numerics.chunk_steps, where=str(scene_path),

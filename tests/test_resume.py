@@ -135,6 +135,8 @@ def test_kill_and_resume_coupled_inside_a_continuous_heat_step(tmp_path):
     the checkpoint, so a run killed between heat-step ends (heat step ~0.75 s here, killed after
     0.3 s) resumes bitwise equal to an uninterrupted one."""
     sc = load_yaml(CONFIGS / "sph" / "aluminium_plate.yaml")
+    for m in sc["materials"].values():               # the card paths are relative to configs/sph
+        m["card"] = str((CONFIGS / "sph" / m["card"]).resolve())
     sc["resolution"] = {"dx": 0.02, "h_over_dx": 1.8}
     sc["time"] = {**sc["time"], "end": 2.0, "outputs": [1.0], "mechanics": "dynamic"}
     sc["checkpoint_interval_s"] = 0.0
@@ -143,3 +145,28 @@ def test_kill_and_resume_coupled_inside_a_continuous_heat_step(tmp_path):
     sc["analysis"] = {"plot_probes": [], "field_snapshots": False}
     sc["materials"]["aluminium"]["card"] = str(CONFIGS / "materials" / "aluminium.json")
     _resume_roundtrip(tmp_path, sc, t_kill=0.3)
+
+
+def test_kill_and_resume_quasi_static(tmp_path):
+    """The quasi-static driver (the insulation plates' mechanics) checkpoints after every
+    macro-step and every output: killed inside an output interval and re-run, it continues from
+    the checkpoint (the relaxation's own state with it: pseudo-step, neighbour build positions,
+    predictor increment, the interval's heat-step plan) and every field is bitwise equal to the
+    uninterrupted run's, with the same number of relaxation steps. One thread: the relaxation's
+    kinetic-energy sum is a parallel reduction, whose order depends on the thread count."""
+    sc = load_yaml(CONFIGS / "sph" / "aluminium_plate.yaml")
+    for m in sc["materials"].values():               # the card paths are relative to configs/sph
+        m["card"] = str((CONFIGS / "sph" / m["card"]).resolve())
+    sc["resolution"] = {"dx": 0.02, "h_over_dx": 1.8}
+    sc["time"] = {**sc["time"], "end": 20.0, "outputs": [5.0, 20.0], "mechanics": "quasi_static"}
+    sc["checkpoint_interval_s"] = 0.0
+    sc["numerics"] = {**sc.get("numerics", {}), "threads": 1}
+    sc["output_vtu"] = False
+    sc["analysis"] = {"plot_probes": [], "plot_fields": [], "field_snapshots": False}
+    _resume_roundtrip(tmp_path, sc, t_kill=8.0)
+    s = read_summary(tmp_path / "killed")
+    assert s["results"]["mechanics"] == "quasi_static"
+    assert 5.0 < s["results"]["resumed_from_s"] < 20.0          # inside the second output interval
+    ref = read_summary(tmp_path / "ref")["results"]["quasi_static"]
+    got = s["results"]["quasi_static"]
+    assert got["relaxation_steps"] == ref["relaxation_steps"] and got["macro_steps"] == ref["macro_steps"]
