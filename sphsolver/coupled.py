@@ -407,19 +407,32 @@ def checkpoint_arrays(system: CoupledSystem, st: CoupledState) -> dict:
     return out
 
 
-def restore(system: CoupledSystem, st: CoupledState, meta: dict, arrays: dict) -> None:
+def state_meta(system: CoupledSystem, st: CoupledState) -> dict:
+    """What both drivers' checkpoints keep of the clock, the system's counters and the ledger."""
+    return {"t": st.t, "step": st.step, "heat_clock": st.heat_clock, "rebuilds": system.rebuilds,
+            "heat_rebuilds": system.heat_rebuilds, "heat_substeps": system.heat_substeps,
+            "ledger": dict(system.ledger)}
+
+
+def restore_state(system: CoupledSystem, st: CoupledState, meta: dict, arrays: dict) -> None:
+    """The coupled state's arrays ("state_<name>"), the clock, counters and ledger of
+    ``state_meta`` (both drivers)."""
     for k in st.arrays():
         getattr(st, k)[...] = arrays[f"state_{k}"]
+    st.t, st.step, st.heat_clock = meta["t"], meta["step"], meta["heat_clock"]
+    system.rebuilds, system.heat_rebuilds = meta["rebuilds"], meta["heat_rebuilds"]
+    system.heat_substeps = meta["heat_substeps"]
+    system.ledger = dict(meta.get("ledger") or {"boundary_J": 0.0, "thermoelastic_J": 0.0})
+
+
+def restore(system: CoupledSystem, st: CoupledState, meta: dict, arrays: dict) -> None:
+    restore_state(system, st, meta, arrays)
     for k in SYSTEM_ARRAYS:
         if k == "heat_rate" and f"runner_{k}" not in arrays:   # a checkpoint from before heat_coupling
             continue
         setattr(system, k, arrays[f"runner_{k}"].copy())
-    st.t, st.step, st.heat_clock = meta["t"], meta["step"], meta["heat_clock"]
     system.last_dt = meta["last_dt"]
-    system.rebuilds, system.heat_rebuilds = meta["rebuilds"], meta["heat_rebuilds"]
-    system.heat_substeps = meta["heat_substeps"]
     system.heat_power_in = float(meta.get("heat_power_in", 0.0))
-    system.ledger = dict(meta.get("ledger") or {"boundary_J": 0.0, "thermoelastic_J": 0.0})
 
 
 def run_coupled(system: CoupledSystem, st: CoupledState, times: list[float], dt_user: float | None,
@@ -484,8 +497,6 @@ def run_coupled(system: CoupledSystem, st: CoupledState, times: list[float], dt_
 
 
 def _meta(system: CoupledSystem, st: CoupledState, interval: int, done: int, plan) -> dict:
-    return {"t": st.t, "step": st.step, "heat_clock": st.heat_clock, "interval": interval, "done": done,
+    return {**state_meta(system, st), "interval": interval, "done": done,
             "plan": list(plan) if plan is not None else None, "last_dt": system.last_dt,
-            "rebuilds": system.rebuilds, "heat_rebuilds": system.heat_rebuilds,
-            "heat_substeps": system.heat_substeps, "heat_power_in": system.heat_power_in,
-            "ledger": dict(system.ledger)}
+            "heat_power_in": system.heat_power_in}

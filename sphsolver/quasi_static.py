@@ -230,16 +230,15 @@ class QuasiStaticSolver:
         self.s_ref = max(s_max, 1e-3 * th_max, 1e-30)
         return r_max * ps.h / self.s_ref, moved, finite
 
-    def residual(self) -> tuple[float, dict]:
-        """Equilibrium residual at rest: max_i |f_i| h / sigma_ref, and the force balance
-        (sum of free forces, sum of reactions on prescribed components)."""
-        r, _, _ = self.residual_value()
+    def balance(self) -> dict:
+        """The force balance of the last ``residual_value`` evaluation (its accelerations at rest):
+        sum of free forces, sum of reactions on prescribed components, |net| / gross."""
         d = self.ps.dim
         force = (self.mass * self.nm.inertia_scaling)[:, None] * self.acc      # N per unit depth^(3-d)
         free = np.where(self.fixed_mask, 0.0, force)[:, :d].sum(axis=0)
         reac = np.where(self.fixed_mask, force, 0.0)[:, :d].sum(axis=0)
         gross = float(np.sum(np.abs(force[:, :d]))) + 1e-300
-        return r, {"sigma_ref_Pa": self.s_ref if self.n else 1e-30, "free_force_sum": free.tolist(),
+        return {"sigma_ref_Pa": self.s_ref if self.n else 1e-30, "free_force_sum": free.tolist(),
                    "reaction_sum": reac.tolist(), "net_force_over_gross": float(np.linalg.norm(free + reac) / gross)}
 
     # ------------------------------------------------------------ one equilibrium
@@ -279,7 +278,7 @@ class QuasiStaticSolver:
                 r, _, _ = self.residual_value()
             if self.tick is not None:
                 self.tick()
-        r, bal = self.residual()
+        bal = self.balance()          # of the state the last check evaluated (it is the final one)
         self.v[:] = 0.0
         self.total_steps += steps
         rec = {"time": t, "steps": steps, "resets": resets, "residual": r, **bal,
@@ -403,11 +402,11 @@ def _checkpoint(system, st, solver, k: int, done: int, plan, heat_steps: int, ma
     state, the system's counters and ledger, the relaxation's own state (pseudo-step, neighbour
     build positions, predictor increment, relaxation records) and the loop position (output
     interval k, heat steps done of its plan (nsteps, dt_h, t0))."""
-    meta = {"driver": "quasi_static", "t": st.t, "step": st.step, "heat_clock": st.heat_clock, "interval": k,
+    from .coupled import state_meta
+
+    meta = {**state_meta(system, st), "driver": "quasi_static", "interval": k,
             "done": done, "plan": list(plan) if plan is not None else None, "heat_steps": heat_steps,
             "macro": macro, "initial": initial, "t_eq": t_eq, "has_T_eq": T_eq is not None,
-            "rebuilds": system.rebuilds, "heat_rebuilds": system.heat_rebuilds,
-            "heat_substeps": system.heat_substeps, "ledger": dict(system.ledger),
             "qs": {"dt": solver.dt, "cs_max": solver.cs_max, "l_max": solver.l_max,
                    "total_steps": solver.total_steps, "last_dt_macro": solver.last_dt_macro,
                    "last_dT": solver.last_dT, "has_last_dx": solver.last_dx is not None,
@@ -427,7 +426,7 @@ def run_quasi_static(system, st, times: list[float], on_output: Callable, on_pro
     ``on_checkpoint(meta, arrays, force)`` after every macro-step inside an output interval
     (force False: the run record's clock decides) and after every output (force True);
     ``resume`` (a checkpoint's meta and arrays) continues from one bit for bit."""
-    from .coupled import initial_state
+    from .coupled import initial_state, restore_state
 
     qs = system.numerics.quasi_static
     k0, done0, plan0 = 0, 0, None
@@ -443,12 +442,7 @@ def run_quasi_static(system, st, times: list[float], on_output: Callable, on_pro
             raise ValueError("the checkpoint was written by the dynamic driver, this run is quasi-static: "
                              "remove checkpoint.h5 (or use --force) to start over")
         system.rebuild_heat(initial_state(system.ps))     # the operator the run built at t = 0
-        for name in st.arrays():
-            getattr(st, name)[...] = arrays[f"state_{name}"]
-        st.t, st.step, st.heat_clock = meta["t"], meta["step"], meta["heat_clock"]
-        system.rebuilds, system.heat_rebuilds = meta["rebuilds"], meta["heat_rebuilds"]
-        system.heat_substeps = meta["heat_substeps"]
-        system.ledger = dict(meta["ledger"])
+        restore_state(system, st, meta, arrays)
         k0, done0, plan0 = meta["interval"], meta["done"], meta["plan"]
         heat_steps, macro, initial, t_eq = meta["heat_steps"], meta["macro"], meta["initial"], meta["t_eq"]
     system.last_dt = None                     # outputs take st.v as it is (quasi-static velocity)

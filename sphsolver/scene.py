@@ -336,7 +336,7 @@ class QuasiStatic(StrictModel):
                                  "and plastic flow are dynamic); 0: relax it quasi-statically")
     return_mapping: Literal["increment", "path"] = Field(
         "increment", description="J2 return of the elastic-perfectly plastic solid: 'increment' returns each load "
-                                 "increment's elastic trial stress once (backward-Euler return mapping, as an "
+                                 "increment's elastic trial stress once, at its equilibrium (return mapping, as an "
                                  "implicit solver does: the equilibrium does not depend on the relaxation's "
                                  "pseudo-time path); 'path' returns at every relaxation step (the relaxation's "
                                  "overshoot then flows plastically: docs/speed-accuracy.md)")

@@ -27,7 +27,7 @@ import math
 from numba import njit, prange
 
 from .solid_args import SolidMaterial, SolidState, VelocityBC, without_damping
-from .solid_step import increment_return, leapfrog_step
+from .solid_step import increment_return, leapfrog_step, store_symmetric
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -95,10 +95,7 @@ def returned_stress(S, S_base, substeps, yield_stress, model, out):
     for i in prange(n):
         if model[i] == 2:
             s00, s11, s22, s01, s02, s12, _ = increment_return(S, S_base, yield_stress[i], substeps, i)
-            out[i, 0, 0] = s00; out[i, 1, 1] = s11; out[i, 2, 2] = s22
-            out[i, 0, 1] = s01; out[i, 1, 0] = s01
-            out[i, 0, 2] = s02; out[i, 2, 0] = s02
-            out[i, 1, 2] = s12; out[i, 2, 1] = s12
+            store_symmetric(out, i, s00, s11, s22, s01, s02, s12)
         else:
             for a in range(3):
                 for b in range(3):
@@ -118,10 +115,7 @@ def commit_return(S, S_base, substeps, eps_p, plastic, mu, yield_stress, model):
         if model[i] == 2:
             s00, s11, s22, s01, s02, s12, flow = increment_return(S, S_base, yield_stress[i], substeps, i)
             if flow > 0.0:
-                S[i, 0, 0] = s00; S[i, 1, 1] = s11; S[i, 2, 2] = s22
-                S[i, 0, 1] = s01; S[i, 1, 0] = s01
-                S[i, 0, 2] = s02; S[i, 2, 0] = s02
-                S[i, 1, 2] = s12; S[i, 2, 1] = s12
+                store_symmetric(S, i, s00, s11, s22, s01, s02, s12)
                 eps_p[i] += flow / (3.0 * mu[i])
                 plastic[i] = 1
                 count += 1

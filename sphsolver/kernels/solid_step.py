@@ -46,13 +46,25 @@ KIN_WIDTH_3D = 8    # x0 x1 x2 v0 v1 v2 m V
 
 
 @njit(cache=True, inline="always")
-def return_scale(S, yield_stress, i):
-    """J2 radial-return factor min(1, sigma_y / sigma_eq) of particle i's deviatoric stress S[i]
-    (sigma_eq = sqrt(3/2 S:S)) for an elastic-perfectly plastic material of yield stress sigma_y [Pa]."""
-    s00 = S[i, 0, 0]; s11 = S[i, 1, 1]; s22 = S[i, 2, 2]
-    s01 = S[i, 0, 1]; s02 = S[i, 0, 2]; s12 = S[i, 1, 2]
+def radial_return(s00, s11, s22, s01, s02, s12, yield_stress):
+    """J2 radial return of one deviatoric stress (six components [Pa]) to the yield surface
+    sigma_eq = sqrt(3/2 S:S) = sigma_y of an elastic-perfectly plastic material. Returns the six
+    components and sigma_eq - sigma_y (0 inside the surface; the equivalent plastic strain grows
+    by it over 3 mu)."""
     seq = math.sqrt(1.5 * (s00 * s00 + s11 * s11 + s22 * s22 + 2.0 * (s01 * s01 + s02 * s02 + s12 * s12)))
-    return yield_stress / seq if seq > yield_stress else 1.0
+    if seq > yield_stress:
+        sc = yield_stress / seq
+        return s00 * sc, s11 * sc, s22 * sc, s01 * sc, s02 * sc, s12 * sc, seq - yield_stress
+    return s00, s11, s22, s01, s02, s12, 0.0
+
+
+@njit(cache=True, inline="always")
+def store_symmetric(out, i, s00, s11, s22, s01, s02, s12):
+    """Write six components into the symmetric (N, 3, 3) tensor ``out`` at row i."""
+    out[i, 0, 0] = s00; out[i, 1, 1] = s11; out[i, 2, 2] = s22
+    out[i, 0, 1] = s01; out[i, 1, 0] = s01
+    out[i, 0, 2] = s02; out[i, 2, 0] = s02
+    out[i, 1, 2] = s12; out[i, 2, 1] = s12
 
 
 @njit(cache=True, inline="always")
@@ -69,12 +81,9 @@ def increment_return(S, S_base, yield_stress, substeps, i):
     d01 = (S[i, 0, 1] - b01) * f; d02 = (S[i, 0, 2] - b02) * f; d12 = (S[i, 1, 2] - b12) * f
     flow = 0.0
     for k in range(substeps):
-        b00 += d00; b11 += d11; b22 += d22; b01 += d01; b02 += d02; b12 += d12
-        seq = math.sqrt(1.5 * (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (b01 * b01 + b02 * b02 + b12 * b12)))
-        if seq > yield_stress:
-            sc = yield_stress / seq
-            b00 *= sc; b11 *= sc; b22 *= sc; b01 *= sc; b02 *= sc; b12 *= sc
-            flow += seq - yield_stress
+        b00, b11, b22, b01, b02, b12, f_k = radial_return(b00 + d00, b11 + d11, b22 + d22, b01 + d01, b02 + d02,
+                                                          b12 + d12, yield_stress)
+        flow += f_k
     return b00, b11, b22, b01, b02, b12, flow
 
 
@@ -459,8 +468,8 @@ def advance_particles(L, drho, te_sum, dt, mech, x, v, rho, S, strain, T, plasti
     Thermal-only particles only drift. (A separate pass: fused into the pair pass it measured
     slower, 1.8 vs 1.2 + 0.36 ms on the 171 x 171 scene.) ``deferred_return``: no J2 return here;
     S accumulates the elastic trial stress of a load increment, whose return the stress pack
-    applies and ``kernels.quasi_static.commit_return`` books (backward-Euler return mapping of
-    the increment: the quasi-static driver)."""
+    applies and ``kernels.quasi_static.commit_return`` books (the return mapping of the
+    increment: the quasi-static driver)."""
     n = x.shape[0]
     for i in prange(n):
         if mech[i]:
@@ -498,18 +507,11 @@ def advance_particles(L, drho, te_sum, dt, mech, x, v, rho, S, strain, T, plasti
             trs = (s00 + s11 + s22) / 3.0   # keep S exactly deviatoric against round-off drift
             s00 -= trs; s11 -= trs; s22 -= trs
             if model[i] == 2 and not deferred_return:
-                seq = math.sqrt(1.5 * (s00 * s00 + s11 * s11 + s22 * s22
-                                       + 2.0 * (s01 * s01 + s02 * s02 + s12 * s12)))
-                if seq > yield_stress[i]:
-                    scale = yield_stress[i] / seq
-                    s00 *= scale; s11 *= scale; s22 *= scale
-                    s01 *= scale; s02 *= scale; s12 *= scale
-                    eps_p[i] += (seq - yield_stress[i]) / (3.0 * m)
+                s00, s11, s22, s01, s02, s12, flow = radial_return(s00, s11, s22, s01, s02, s12, yield_stress[i])
+                if flow > 0.0:
+                    eps_p[i] += flow / (3.0 * m)
                     plastic[i] = 1
-            S[i, 0, 0] = s00; S[i, 1, 1] = s11; S[i, 2, 2] = s22
-            S[i, 0, 1] = s01; S[i, 1, 0] = s01
-            S[i, 0, 2] = s02; S[i, 2, 0] = s02
-            S[i, 1, 2] = s12; S[i, 2, 1] = s12
+            store_symmetric(S, i, s00, s11, s22, s01, s02, s12)
             strain[i, 0, 0] += dt * e00; strain[i, 1, 1] += dt * e11; strain[i, 2, 2] += dt * e22
             strain[i, 0, 1] += dt * e01; strain[i, 1, 0] += dt * e01
             strain[i, 0, 2] += dt * e02; strain[i, 2, 0] += dt * e02
