@@ -158,15 +158,17 @@ def test_kill_and_resume_quasi_static(tmp_path):
     for m in sc["materials"].values():               # the card paths are relative to configs/sph
         m["card"] = str((CONFIGS / "sph" / m["card"]).resolve())
     sc["resolution"] = {"dx": 0.02, "h_over_dx": 1.8}
-    sc["time"] = {**sc["time"], "end": 20.0, "outputs": [5.0, 20.0], "mechanics": "quasi_static"}
+    sc["time"] = {**sc["time"], "end": 50.0, "outputs": [2.0, 50.0], "mechanics": "quasi_static"}
     sc["checkpoint_interval_s"] = 0.0
-    sc["numerics"] = {**sc.get("numerics", {}), "threads": 1}
+    # a tight tolerance: ~0.1 s of relaxation per macro-step, so the kill lands well before
+    # the last checkpoint (with the default the rest of the run took < 0.3 s and could finish first)
+    sc["numerics"] = {**sc.get("numerics", {}), "threads": 1, "quasi_static": {"residual_tolerance": 1e-5}}
     sc["output_vtu"] = False
     sc["analysis"] = {"plot_probes": [], "plot_fields": [], "field_snapshots": False}
-    _resume_roundtrip(tmp_path, sc, t_kill=8.0)
+    _resume_roundtrip(tmp_path, sc, t_kill=2.5)
     s = read_summary(tmp_path / "killed")
     assert s["results"]["mechanics"] == "quasi_static"
-    assert 5.0 < s["results"]["resumed_from_s"] < 20.0          # inside the second output interval
+    assert 2.0 < s["results"]["resumed_from_s"] < 50.0          # inside the second output interval
     ref = read_summary(tmp_path / "ref")["results"]["quasi_static"]
     got = s["results"]["quasi_static"]
     assert got["relaxation_steps"] == ref["relaxation_steps"] and got["macro_steps"] == ref["macro_steps"]
