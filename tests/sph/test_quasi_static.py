@@ -169,7 +169,12 @@ def test_clamped_strip_yields_to_the_perfectly_plastic_state(dim):
             eps_p = part["equivalent_plastic_strain/value"][-1]
             x0 = read_first_frame(part, "initial_position")
         interior = (x0[:, 0] > 3 * dx) & (x0[:, 0] < L - 3 * dx)
-        assert res["quasi_static"]["all_converged"]
+        q = res["quasi_static"]
+        assert q["all_converged"]
+        # momentum balance with the deferred return: the pair forces stay antisymmetric and the
+        # two clamps' reactions cancel (as in the elastic strip tests)
+        assert q["final"]["net_force_over_gross"] < 1e-10
+        assert abs(q["final"]["reaction_sum"][0]) < 1e-9 * Y * dx
         got[mode] = (np.median(stress[interior, 0]), np.median(stress[interior, 2]), np.median(eps_p[interior]))
     print(got)
     sxx, szz, ep = got["increment"]
