@@ -5,6 +5,8 @@ the command line in :mod:`cli`.
 """
 from importlib.metadata import PackageNotFoundError, version as _version
 
+from . import cpu as _cpu  # noqa: F401  (its first CPU sample: the thread policy measures the start-up)
+
 try:
     __version__ = _version("mdsph")
 except PackageNotFoundError:  # running from a source tree that is not installed

@@ -8,18 +8,47 @@ both for the SPH step and for ReaxFF).
 from __future__ import annotations
 
 import os
+import time
 
 SPIN_COUNT = "1000000"   # GOMP_SPINCOUNT for a bounded spin: a few ms, then the threads sleep
 
 
-def others_cores(interval_s: float = 0.05) -> float | None:
-    """Cores' worth of CPU used by other processes, sampled over ``interval_s`` while this one
-    sleeps (so its own use is not counted); None without psutil."""
+def cpu_sample() -> tuple[float, float, float] | None:
+    """(wall clock [s], the machine's busy CPU time [s], this process's CPU time [s]); None
+    without psutil. Two samples give the other processes' use: :func:`others_between`."""
     try:
         import psutil
     except ImportError:  # pragma: no cover - psutil is a dependency
         return None
-    return psutil.cpu_percent(interval=interval_s) / 100.0 * (os.cpu_count() or 1)
+    ct = psutil.cpu_times()
+    busy = sum(getattr(ct, k, 0.0) for k in ("user", "nice", "system", "irq", "softirq", "steal"))
+    own = psutil.Process().cpu_times()
+    return time.perf_counter(), busy, own.user + own.system
+
+
+def others_between(a, b) -> float | None:
+    """Cores' worth of CPU the other processes used between two :func:`cpu_sample` s."""
+    if a is None or b is None or b[0] <= a[0]:
+        return None
+    return max(0.0, ((b[1] - a[1]) - (b[2] - a[2])) / (b[0] - a[0]))
+
+
+#: taken when mdsph is first imported (the console script imports it first): the thread policy
+#: measures the other processes over the start-up instead of sleeping for its sample
+FIRST_SAMPLE = cpu_sample()
+
+
+def others_cores(interval_s: float = 0.05, since_import: bool = False) -> float | None:
+    """Cores' worth of CPU used by other processes over at least ``interval_s`` (the machine's
+    busy time minus this process's); ``since_import``: over the time since mdsph was imported,
+    sleeping only for what is missing of ``interval_s``. None without psutil."""
+    start = FIRST_SAMPLE if since_import and FIRST_SAMPLE is not None else cpu_sample()
+    if start is None:
+        return None
+    wait = interval_s - (time.perf_counter() - start[0])
+    if wait > 0:
+        time.sleep(wait)
+    return others_between(start, cpu_sample())
 
 
 def others_busy(threads: int, used: float | None = None) -> bool:

@@ -10,7 +10,8 @@ wake-up). Measured on the 2-core machine (docs/benchmarks.md, coupled step, 2 th
   3.0-3.4 ms sleeping); the notes record a 25x collapse with unbounded spinning.
 
 So the policy is chosen when the package is imported, before numba starts its pool:
-``MDSPH_WAIT_POLICY`` = ``auto`` (default) samples the machine's CPU use for 50 ms and
+``MDSPH_WAIT_POLICY`` = ``auto`` (default) samples the other processes' CPU use (over the
+start-up since mdsph was imported, at least 50 ms: no sleep when the CLI runs) and
 spins (bounded: ``GOMP_SPINCOUNT`` = 1e6, a few ms, then the threads sleep) only when the
 cores are free, otherwise sleeps (``OMP_WAIT_POLICY=passive``); ``spin`` and ``passive``
 force one. A user's own ``OMP_WAIT_POLICY`` / ``GOMP_SPINCOUNT`` always wins.
@@ -20,6 +21,7 @@ NUMBA_NUM_THREADS caps it.
 import os
 
 from mdsph.cpu import SPIN_COUNT
+from mdsph.cpu import cpu_sample as _cpu_sample
 from mdsph.cpu import others_busy as _others_busy
 from mdsph.cpu import others_cores as _others_cores
 
@@ -32,7 +34,7 @@ OTHERS_AT_START: float | None = None
 
 def _choose_wait_policy() -> str:
     global OTHERS_AT_START
-    OTHERS_AT_START = _others_cores()
+    OTHERS_AT_START = _others_cores(since_import=True)   # over the start-up: no sleep in the CLI
     if "OMP_WAIT_POLICY" in os.environ or "GOMP_SPINCOUNT" in os.environ:
         return "user"
     mode = os.environ.get("MDSPH_WAIT_POLICY", "auto").lower()
@@ -122,15 +124,8 @@ class ThreadGovernor:
 
     @staticmethod
     def _read():
-        try:
-            import psutil
-
-            ct = psutil.cpu_times()
-            busy = sum(getattr(ct, k, 0.0) for k in ("user", "nice", "system", "irq", "softirq", "steal"))
-            own = psutil.Process().cpu_times()
-            return busy, own.user + own.system
-        except Exception:  # pragma: no cover - psutil is a dependency
-            return None
+        sample = _cpu_sample()
+        return None if sample is None else sample[1:]
 
     def others_cores(self, now_sample, dt: float) -> float | None:
         if self._sample is None or now_sample is None or dt <= 0:

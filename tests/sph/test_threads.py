@@ -10,7 +10,7 @@ def clean_env(monkeypatch):
     for k in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT", "KMP_BLOCKTIME", "MDSPH_WAIT_POLICY"):
         monkeypatch.delenv(k, raising=False)
     monkeypatch.setenv("NUMBA_NUM_THREADS", "2")
-    monkeypatch.setattr(_threads, "_others_cores", lambda interval_s=0.05: 0.0)
+    monkeypatch.setattr(_threads, "_others_cores", lambda interval_s=0.05, since_import=False: 0.0)
     monkeypatch.setattr(_threads, "OTHERS_AT_START", _threads.OTHERS_AT_START)   # restored after the test
     return monkeypatch
 
