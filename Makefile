@@ -8,6 +8,9 @@ MDSPH := $(VENV)/bin/mdsph
 
 setup:
 	@bash scripts/bootstrap.sh
+	@# the editable install leaves our own modules uncompiled (pip compiles only wheels' files), and
+	@# with PYTHONDONTWRITEBYTECODE set every process compiled all ~100 of them again: 0.1 s a process
+	@$(PY) -m compileall -q -j 0 cli mdsph mdprops sphsolver pipeline >/dev/null
 
 demo: setup
 	@bash scripts/demo.sh

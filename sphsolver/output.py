@@ -22,7 +22,9 @@ never leaves a half-written ``particles.h5`` where a good one stood.
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import zlib as _zlib
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -335,7 +337,7 @@ class VTUSeries:
             point_data[key] = v
         mesh = meshio.Mesh(pts, [("vertex", np.arange(n).reshape(-1, 1))], point_data=point_data)
         fname = f"{self.name}_{index:04d}.vtu"
-        with atomic_path(safe_subpath(self.dir, fname)) as tmp:
+        with atomic_path(safe_subpath(self.dir, fname)) as tmp, _fast_zlib():
             meshio.write(tmp, mesh, file_format="vtu")
             _name_components(tmp, names)
         self.entries.append((time, f"vtu/{fname}"))
@@ -349,6 +351,28 @@ class VTUSeries:
             lines.append(f'    <DataSet timestep="{t:.9g}" group="" part="0" file={quoteattr(f)}/>')
         lines += ["  </Collection>", "</VTKFile>", ""]
         atomic_write_text(self.pvd, "\n".join(lines))
+
+
+class _Zlib1:
+    """zlib at level 1 (meshio's VTU writer calls ``zlib.compress(block)``, level 6)."""
+    compress = staticmethod(lambda data: _zlib.compress(data, 1))
+    decompress = staticmethod(_zlib.decompress)
+
+
+@contextlib.contextmanager
+def _fast_zlib():
+    """meshio's VTU writer with zlib level 1 instead of 6: 6 ms instead of 23 ms for a
+    10k-particle frame of the paper's heat plate, 5 % more bytes (docs/benchmarks.md). meshio
+    has no option for the level, so its module's ``zlib`` is swapped while one file is written;
+    the files are standard zlib-compressed VTU either way."""
+    from meshio.vtu import _vtu
+
+    saved = _vtu.zlib
+    _vtu.zlib = _Zlib1
+    try:
+        yield
+    finally:
+        _vtu.zlib = saved
 
 
 def _name_components(path: Path, names: dict[str, list[str]]) -> None:

@@ -174,3 +174,27 @@ def test_3d_stress_in_vtk_order(tmp_path):
     mesh = meshio.read(sorted((tmp_path / "vtu").glob("*.vtu"))[-1])
     np.testing.assert_allclose(mesh.point_data["stress_Pa"], h)
     assert math.isfinite(float(np.abs(h).max()))
+
+
+def test_vtu_written_at_zlib_level_1_reads_back_exactly_and_meshio_is_left_as_it_was(tmp_path):
+    """The VTU writer swaps meshio's zlib for level 1 (speed) only while a file is written: the
+    values read back bit for bit, the blocks are standard zlib, and meshio's module is restored
+    also when the write fails."""
+    import zlib
+
+    from meshio.vtu import _vtu
+
+    from sphsolver.output import VTUSeries
+
+    rng = np.random.default_rng(3)
+    x = rng.random((500, 2))
+    T = 300.0 + rng.random(500)
+    series = VTUSeries(tmp_path, "p")
+    series.write(0, 0.0, x, {"temperature": T})
+    assert _vtu.zlib is zlib
+    back = meshio.read(tmp_path / "vtu" / "p_0000.vtu")
+    assert np.array_equal(back.point_data["temperature_K"], T)
+    assert np.array_equal(back.points[:, :2], x)
+    with pytest.raises(Exception):
+        series.write(1, 1.0, x, {"temperature": T[:10]})      # wrong length: meshio refuses
+    assert _vtu.zlib is zlib
