@@ -28,11 +28,6 @@ def _serve(conn, parent_end, parent_pid):  # pragma: no cover - runs in the chil
         plots, err = None, exc
     else:
         err = None
-        if not conn.poll():         # nothing to draw yet: pay the first figure's one-off costs now
-            try:
-                plots.warm_up()
-            except Exception:       # pragma: no cover - a real figure reports the same error
-                pass
     errors = []
 
     def draw_all(jobs):

@@ -41,26 +41,6 @@ def probe_profiles(path: Path, title: str, coord_label: str, s: np.ndarray, time
     plt.close(fig)
 
 
-def warm_up() -> None:
-    """Draw a throwaway probe figure into memory: the first figure of a process pays for the
-    fonts, the text layout caches and the mathtext parser (0.05-0.1 s each on this machine);
-    the plot worker calls this while the run goes, so the run's own figures do not."""
-    import io
-
-    s = np.linspace(0.0, 1.0, 8)
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.12, top=0.92)
-    ax.plot(s, s, "o", ms=2.5, label="SPH t = 1 s")
-    ax.plot(s, s, "-", lw=1.0, label="analytical t = 1 s")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel(" ".join(f"{n} [{u}]" for n, u in LABELS.values()))   # every label's mathtext
-    ax.set_title("warm-up", fontsize=9, wrap=True)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
-    fig.savefig(io.BytesIO(), **PNG)
-    plt.close(fig)
-
-
 def marker_sizes(ax, x: np.ndarray, spacing: np.ndarray) -> np.ndarray:
     """Scatter marker areas [pt^2] that make each particle a square of its own spacing (so two
     lattices of different dx both fill the plane); call after the axes' limits and aspect are set."""
