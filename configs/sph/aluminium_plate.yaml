@@ -25,7 +25,8 @@ temperature_boundaries:
 time:
   end: 50.0
   dt: auto
-  dt_fraction: 0.5
+  dt_fraction: 0.2            # the heat step (0.5 before 2026-12-22): at 0.5 the temperature 2 cells from the hot face
+                               # is 0.4 K off, 0.38 MPa (1.1 % of its peak) in sigma_yy there (docs/speed-accuracy.md)
   outputs: [5.0, 10.0, 25.0, 50.0]
   mechanics: auto              # quasi-static here (loading/transit ~1e5): equilibrium per thermal macro-step (docs/speed-accuracy.md)
 numerics:
@@ -34,6 +35,9 @@ numerics:
   damping: 0.0                 # dynamic relaxation (damping > 0) lags the quasi-static path: see docs/insulation.md
   beta1: 0.5
   beta2: 0.5
+  quasi_static:
+    residual_tolerance: 7.0e-4   # (default 1e-3) with dt_fraction 0.2: every midline stress component within 0.72 % of its
+                                 # own peak against a converged reference, 18.4k relaxation steps (docs/speed-accuracy.md)
 probes:
   - {name: midline, kind: line, start: [0.0, 0.0625], end: [0.5, 0.0625]}
 analysis:

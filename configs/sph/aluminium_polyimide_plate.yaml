@@ -41,9 +41,10 @@ numerics:
   beta1: 0.5
   beta2: 0.5
   quasi_static:
-    residual_tolerance: 2.0e-3   # (default 1e-3) the 4x finer aluminium lattice of the bare plate's: 1e-3 takes 26k
-                                 # relaxation steps (~57 s), 2e-3 19k (~48 s), von Mises 1.26 % vs 1.29 % of its peak
-                                 # against a converged reference (docs/speed-accuracy.md)
+    temperature_increment: 5.0   # (default 10 K) the plastic path in 5 K load increments: against a converged reference
+                                 # (dT 2 K, tol 1e-4) von Mises 0.61 % of its peak and sigma_yy/zz 0.95/0.76 % of theirs,
+                                 # 29k relaxation steps; 10 K with tol 2e-3 (the setting before 2026-12-22): 1.29 % and
+                                 # 2.5-2.7 % in 19k steps (docs/speed-accuracy.md)
 probes:
   - {name: midline, kind: line, start: [0.0, 0.0625], end: [0.5, 0.0625]}
   - {name: interface_aluminium, kind: point, point: [0.05, 0.0625]}
