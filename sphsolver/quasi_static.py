@@ -167,8 +167,12 @@ class QuasiStaticSolver:
         self.plastic = np.ascontiguousarray(st.plastic[i])
         self.eps_p = np.ascontiguousarray(st.eps_p[i])
         self.S_base = self.S.copy()                  # start of the load increment (deferred return)
-        self.ret = tuple(ReturnMapping(deferred=self.deferred, S_base=self.S_base, substeps=self.substeps))
-        self.step_return = tuple(ReturnMapping(deferred=False, S_base=self.S_base, substeps=1))
+        self.B = np.zeros((self.n, 6))               # the frozen momentum correction (refreshed per relaxation call)
+        frozen = bool(self.qs.frozen_correction)
+        self.ret = tuple(ReturnMapping(deferred=self.deferred, S_base=self.S_base, substeps=self.substeps,
+                                       frozen_B=frozen, B=self.B))
+        self.step_return = tuple(ReturnMapping(deferred=False, S_base=self.S_base, substeps=1, frozen_B=False,
+                                               B=self.B))
 
     def restore(self, q: dict, arrays: dict) -> None:
         """The relaxation's own state from a checkpoint (``_checkpoint``): the pseudo-step and

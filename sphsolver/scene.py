@@ -343,6 +343,11 @@ class QuasiStatic(StrictModel):
     return_substeps: PositiveInt = Field(
         8, description="return_mapping increment: the return is integrated along the increment's straight "
                        "stress path in this many radially returned pieces (1: backward Euler)")
+    frozen_correction: bool = Field(
+        True, description="the momentum sum's per-particle correction B_i (numerics.momentum_correction particle) "
+                          "recomputed once per check_steps relaxation steps instead of at every one (one neighbour "
+                          "sweep less a step; the residual check always uses the current B_i, so the equilibrium "
+                          "is the same to the tolerance: docs/speed-accuracy.md)")
     check_steps: PositiveInt = Field(25, description="relaxation steps between residual checks")
     heat_chunk: PositiveInt = Field(1, description="heat sub-steps between macro-step checks")
     strict: bool = Field(False, description="raise when a macro-step misses the tolerance (else recorded in the summary)")

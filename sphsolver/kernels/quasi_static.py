@@ -26,8 +26,9 @@ import math
 
 from numba import njit, prange
 
-from .solid_args import SolidMaterial, SolidState, VelocityBC, without_damping
-from .solid_step import increment_return, leapfrog_step, store_symmetric
+from .solid_args import (Neighbours, ReturnMapping, SchemeParams, SolidMaterial, SolidState, VelocityBC,
+                         without_damping)
+from .solid_step import increment_return, leapfrog_step, momentum_corrections, store_symmetric
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -50,11 +51,19 @@ def relax_kinetic_damping(state, material, neighbours, scheme, bc, dt, scratch, 
     energy before the first step (0 when starting from rest). ``kinetic_damping`` False:
     plain explicit dynamics (the artificial viscosity the only damping). ``ret``: the
     ReturnMapping group (deferred: S is the load increment's elastic trial stress, the forces
-    are those of its return, booked by ``commit_return`` once the increment is in equilibrium)."""
+    are those of its return, booked by ``commit_return`` once the increment is in equilibrium;
+    frozen_B: the momentum correction B_i is computed once here, at the positions of the first
+    step, and held over the ``nsteps`` steps)."""
     resets = 0
     undamped = without_damping(scheme)
-    v, mass = SolidState(*state).v, SolidMaterial(*material).mass
+    st = SolidState(*state)
+    v, mass = st.v, SolidMaterial(*material).mass
     b = VelocityBC(*bc)
+    rm = ReturnMapping(*ret)
+    sp = SchemeParams(*scheme)
+    if rm.frozen_B and sp.particle:
+        momentum_corrections(st.x, st.rho, mass, SolidMaterial(*material).mech, b.fixed_mask,
+                             Neighbours(*neighbours).nbr, sp.h, sp.dim, sp.gnorm, rm.B)
     n = v.shape[0]
     for s in range(nsteps):
         leapfrog_step(state, material, neighbours, undamped, bc, dt, scratch, ret)

@@ -52,14 +52,18 @@ VelocityBC = namedtuple("VelocityBC", "fixed_mask fixed_v any_fixed")
 # return at every step; True, S holds a load increment's elastic trial stress, and the stress
 # the forces see is the return integrated along the straight path from the increment's start
 # S_base (N, 3, 3) to S in ``substeps`` equal pieces, each radially returned: the quasi-static
-# driver's return mapping), S_base and substeps (int >= 1; unused when not deferred).
-ReturnMapping = namedtuple("ReturnMapping", "deferred S_base substeps")
+# driver's return mapping), S_base and substeps (int >= 1; unused when not deferred);
+# frozen_B (bool) and B (N, 6: b00 b01 b02 b11 b12 b22): the momentum sum's per-particle
+# correction B_i read from B instead of recomputed at each step (the quasi-static relaxation
+# refreshes B once per ``relax_kinetic_damping`` call, from the positions at its start).
+ReturnMapping = namedtuple("ReturnMapping", "deferred S_base substeps frozen_B B")
 
 
 def step_return_mapping():
     """The ReturnMapping group of a step that returns at every step (the dynamic solver), as a
     plain tuple."""
-    return tuple(ReturnMapping(deferred=False, S_base=np.zeros((1, 3, 3)), substeps=1))
+    return tuple(ReturnMapping(deferred=False, S_base=np.zeros((1, 3, 3)), substeps=1, frozen_B=False,
+                               B=np.zeros((1, 6))))
 
 
 # Work arrays and outputs of the fused step (contents on return: acc = a^n, drho/dt, l and

@@ -89,7 +89,8 @@ def increment_return(S, S_base, yield_stress, substeps, i):
 
 @njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
 def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s_m, wide, P,
-                      nbr, h, dim, particle, gnorm, held, yield_stress, model, deferred_return, S_base, substeps):
+                      nbr, h, dim, particle, gnorm, held, yield_stress, model, deferred_return, S_base, substeps,
+                      frozen_B, B):
     """Cauchy stress sigma = S - [K (rho/rho0 - 1) + 3 K alpha (T - T0)] I (paper EOS and
     thermal term) as A = sigma B / rho^2 (B = M_i^-1, the particle's gradient correction, when
     ``particle``; else gnorm I: see ``kernels.solid.corrected_stress_over_rho2``), the adiabatic
@@ -98,7 +99,8 @@ def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s
     False: the 2D layout (MOM_WIDTH_2D), True: 3D (MOM_WIDTH_3D). ``deferred_return``: S holds the
     elastic trial stress of a load increment (``advance_particles`` with ``deferred_return``) and
     the stress packed for the elastic-perfectly plastic particles (model 2) is its return,
-    ``increment_return`` from S_base in ``substeps`` pieces."""
+    ``increment_return`` from S_base in ``substeps`` pieces. ``frozen_B``: B_i is read from
+    ``B`` (N, 6; ``momentum_corrections``) instead of computed here (one neighbour sweep less)."""
     n = x.shape[0]
     width = nbr.shape[1]
     kfac = 12.0 * lucy_alpha(h, dim) / (h * h)
@@ -119,7 +121,9 @@ def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s
             iso = 0.0
             c = 0.0
             m = 0.0
-        if particle:
+        if particle and frozen_B:
+            b00 = B[i, 0]; b01 = B[i, 1]; b02 = B[i, 2]; b11 = B[i, 3]; b12 = B[i, 4]; b22 = B[i, 5]
+        elif particle:
             b00, b01, b02, b11, b12, b22 = gradient_correction_inverse(x, rho, mass, mech, held, nbr, width, i, h,
                                                                        dim, kfac, inv_h, gnorm)
         else:
@@ -164,6 +168,24 @@ def pack_stress_state(x, v, rho, mass, S, T, rho0, K, alpha, T0, E, c_v, mech, s
             P[i, 9] = rho[i]
             P[i, 10] = m
             P[i, 11] = s01 * b00 + s11 * b01                      # a10
+
+
+@njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
+def momentum_corrections(x, rho, mass, mech, held, nbr, h, dim, gnorm, out):
+    """The momentum sum's per-particle correction B_i (``gradient_correction_inverse``) of every
+    mechanical particle at the positions x, as rows b00 b01 b02 b11 b12 b22 of ``out`` (N, 6),
+    for steps with a frozen B (``ReturnMapping.frozen_B``)."""
+    n = x.shape[0]
+    width = nbr.shape[1]
+    kfac = 12.0 * lucy_alpha(h, dim) / (h * h)
+    inv_h = 1.0 / h
+    for i in prange(n):
+        if not mech[i]:
+            continue
+        b00, b01, b02, b11, b12, b22 = gradient_correction_inverse(x, rho, mass, mech, held, nbr, width, i, h,
+                                                                   dim, kfac, inv_h, gnorm)
+        out[i, 0] = b00; out[i, 1] = b01; out[i, 2] = b02
+        out[i, 3] = b11; out[i, 4] = b12; out[i, 5] = b22
 
 
 @njit(cache=True, parallel=True, fastmath=True, error_model="numpy")
@@ -546,7 +568,7 @@ def leapfrog_step(state, material, neighbours, scheme, bc, dt, scratch, ret):
     wide = dim == 3
     pack_stress_state(st.x, st.v, st.rho, mat.mass, st.S, st.T, mat.rho0, mat.K, mat.alpha, mat.T0, mat.E,
                       mat.c_v, mech, sp.s_m, wide, w.P, nbr, h, dim, sp.particle, sp.gnorm, b.fixed_mask,
-                      mat.yield_stress, mat.model, deferred_return, rm.S_base, rm.substeps)
+                      mat.yield_stress, mat.model, deferred_return, rm.S_base, rm.substeps, rm.frozen_B, rm.B)
     if wide:
         momentum_and_kick_3d(w.P, nbr, mech, h, dim, sp.beta1, sp.beta2, sp.gamma, sp.nbar, sp.w_dp, sp.gravity,
                              sp.damping, sp.s_m, st.v, b.fixed_mask, b.fixed_v, b.any_fixed, dt, w.acc, w.Q,

@@ -325,3 +325,53 @@ def test_bare_plate_plastic_field_quasi_static_increment_return_matches_the_conv
         for comp in ("stress_xx", "stress_yy", "stress_zz"):
             assert d[comp]["max_abs"] < 0.02 * peak, comp
     assert d_path["von_mises_stress"]["relative_to_peak"] > 2 * d_inc["von_mises_stress"]["relative_to_peak"]
+
+
+def test_frozen_momentum_correction_packs_the_same_stress_and_reaches_the_same_equilibrium(tmp_path):
+    """numerics.quasi_static.frozen_correction: the relaxation reads the per-particle momentum
+    correction B_i from an array refreshed once per relaxation call (kernels.solid_step.
+    momentum_corrections) instead of recomputing it at every step. (1) At the positions it was
+    computed from, the packed stress rows are the ones of the per-step B (to rounding), also
+    next to a held face. (2) On the bare plate (dx 10 mm, 0-0.5 s, 2 K increments) the
+    equilibrium is the per-step one to well inside the residual tolerance (the residual check
+    always uses the current B): measured 1e-7 of the stress peak; the bound is 1e-4."""
+    from sphsolver.kernels.solid_step import MOM_WIDTH_2D, momentum_corrections, pack_stress_state
+    from sphsolver.neighbours import build_neighbour_slots
+
+    rng = np.random.default_rng(5)
+    dx, h = 0.01, 0.018
+    g = np.arange(9) * dx
+    xy = np.array([(a, b) for a in g for b in g]) + rng.normal(0, 0.05 * dx, (81, 2))
+    n = xy.shape[0]
+    x = np.zeros((n, 3))
+    x[:, :2] = xy
+    nbr, _ = build_neighbour_slots(xy, 2 * h)
+    rho = np.full(n, 2700.0) * (1 + 1e-3 * rng.random(n))
+    mass = np.full(n, 2700.0 * dx * dx)
+    S = rng.normal(0, 1e6, (n, 3, 3))
+    S = 0.5 * (S + S.transpose(0, 2, 1))
+    held = np.zeros((n, 3), dtype=np.bool_)
+    held[xy[:, 0] < 0.5 * dx, 0] = True                 # a held face: its B is the free neighbours' mean
+    mech = np.ones(n, dtype=np.bool_)
+    one = np.ones(n)
+    args = lambda P, frozen, B: (x, np.zeros((n, 3)), rho, mass, S, 300.0 * one, 2700.0 * one, 70e9 * one,  # noqa: E731
+                                 2e-5 * one, 300.0 * one, 70e9 * one, 900.0 * one, mech, 1.0, False, P, nbr, h, 2,
+                                 True, 1.0, held, 30e6 * one, np.full(n, 2), False, S.copy(), 1, frozen, B)
+    P_step, P_frozen = np.zeros((n, MOM_WIDTH_2D)), np.zeros((n, MOM_WIDTH_2D))
+    pack_stress_state(*args(P_step, False, np.zeros((1, 6))))
+    B = np.zeros((n, 6))
+    momentum_corrections(x, rho, mass, mech, held, nbr, h, 2, 1.0, B)
+    pack_stress_state(*args(P_frozen, True, B))
+    assert np.abs(B).max() > 0.5                         # B ~ I, not left at zero
+    assert np.allclose(P_frozen, P_step, rtol=1e-12, atol=1e-12 * np.abs(P_step).max())
+
+    common = ["time.mechanics=quasi_static", "numerics.quasi_static.temperature_increment=2",
+              "numerics.quasi_static.residual_tolerance=1e-3"]
+    out_f, res_f = _bare_plate(tmp_path, "frozen", common + ["numerics.quasi_static.frozen_correction=true"])
+    out_s, res_s = _bare_plate(tmp_path, "per_step", common + ["numerics.quasi_static.frozen_correction=false"])
+    assert res_f["quasi_static"]["all_converged"] and res_s["quasi_static"]["all_converged"]
+    with h5py.File(out_f / "particles.h5") as a, h5py.File(out_s / "particles.h5") as b:
+        sf, ss = a["particles/all/stress/value"][-1], b["particles/all/stress/value"][-1]
+        vf, vs = a["particles/all/von_mises_stress/value"][-1], b["particles/all/von_mises_stress/value"][-1]
+    assert np.abs(vf - vs).max() < 1e-4 * np.abs(vs).max()
+    assert np.abs(sf - ss).max() < 1e-4 * np.abs(vs).max()
