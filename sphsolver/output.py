@@ -109,6 +109,9 @@ class H5MDWriter:
         self.dim = dim
         #: extra attributes of an element's value dataset (e.g. stress: components)
         self.element_attrs = element_attrs or {}
+        #: (parent group path, element name) -> its (step, time, value) datasets: an append then
+        #: costs its 6 dataset operations, not 8 name lookups besides (3x faster: docs/benchmarks.md)
+        self._elements: dict[tuple[str, str], tuple] = {}
         if resume_frames is not None:
             if not self.tmp.exists() and self.path.exists() and not self.path.is_symlink():
                 os.replace(self.path, self.tmp)       # interrupted after the trajectory was closed
@@ -171,10 +174,17 @@ class H5MDWriter:
     def write_series(self, path: str, step: int, time: float, value) -> None:
         """Append one value to a time series under ``path`` (e.g. observables/energy/kinetic)."""
         parent, _, name = path.rpartition("/")
-        grp = self.f.require_group(parent)
         arr = np.asarray(value, dtype=float)
-        g = self._series(grp, name, arr.shape, arr.dtype)
-        self._append(g, step, time, arr)
+        self._append(self._element(parent, name, arr.shape, arr.dtype), step, time, arr)
+
+    def _element(self, parent: str, name: str, shape_tail: tuple, dtype) -> tuple:
+        """The (step, time, value) datasets of the element ``parent/name`` (created on first use)."""
+        key = (parent, name)
+        ds = self._elements.get(key)
+        if ds is None:
+            g = self._series(self.f.require_group(parent), name, shape_tail, dtype)
+            ds = self._elements[key] = (g["step"], g["time"], g["value"])
+        return ds
 
     def _series(self, group: h5py.Group, name: str, shape_tail: tuple, dtype):
         if name in group:
@@ -204,33 +214,36 @@ class H5MDWriter:
             ds = part.create_dataset(name, data=arr)
             ds.attrs["unit"] = _str(field_unit(name, self.dim))
 
-    def _append(self, g: h5py.Group, step: int, time: float, value: np.ndarray):
-        k = g["step"].shape[0]
-        for name, v in (("step", step), ("time", time)):
-            g[name].resize((k + 1,))
-            g[name][k] = v
-        g["value"].resize((k + 1, *g["value"].shape[1:]))
-        g["value"][k] = value
+    @staticmethod
+    def _append(ds: tuple, step: int, time: float, value: np.ndarray):
+        d_step, d_time, d_value = ds
+        k = d_step.shape[0]
+        d_step.resize((k + 1,))
+        d_step[k] = step
+        d_time.resize((k + 1,))
+        d_time[k] = time
+        d_value.resize((k + 1, *d_value.shape[1:]))
+        d_value[k] = value
 
     def write_frame(self, step: int, time: float, fields: dict[str, np.ndarray]):
         need = sum(np.asarray(a).nbytes for a in fields.values())
         ensure_room(self.tmp, 2 * need, os.path.getsize(self.tmp))
-        part = self.f["particles/all"]
         for name, arr in fields.items():
             arr = np.asarray(arr)
-            g = self._series(part, name, arr.shape, arr.dtype)
-            self._append(g, step, time, arr)
+            self._append(self._element("particles/all", name, arr.shape, arr.dtype), step, time, arr)
 
     def write_probe(self, name: str, indices: np.ndarray, s: np.ndarray, step: int, time: float,
                     fields: dict[str, np.ndarray]):
-        grp = self.f.require_group(f"observables/probes/{name}")
-        if "indices" not in grp:
-            grp.create_dataset("indices", data=indices).attrs["unit"] = _str("1")
-            grp.create_dataset("s", data=s).attrs["unit"] = _str("m")
+        parent = f"observables/probes/{name}"
+        if (parent, None) not in self._elements:
+            grp = self.f.require_group(parent)
+            if "indices" not in grp:
+                grp.create_dataset("indices", data=indices).attrs["unit"] = _str("1")
+                grp.create_dataset("s", data=s).attrs["unit"] = _str("m")
+            self._elements[(parent, None)] = ()
         for fname, arr in fields.items():
             arr = np.asarray(arr)[indices]
-            g = self._series(grp, fname, arr.shape, arr.dtype)
-            self._append(g, step, time, arr)
+            self._append(self._element(parent, fname, arr.shape, arr.dtype), step, time, arr)
 
     def flush(self):
         self.f.flush()
