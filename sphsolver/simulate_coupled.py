@@ -105,6 +105,9 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
 
     from .quasi_static import choose_mechanics
     mechanics, criterion = choose_mechanics(scene, ps)
+    notices = mechanics_notices(scene, ps, mechanics)
+    for text in notices:
+        info(f"[yellow]note[/]: {text}", quiet)
     adaptive = scene.numerics.threads is None and _threads.env_threads() is None
     import numba
     governor = _threads.ThreadGovernor(numba.config.NUMBA_NUM_THREADS if adaptive else threads,
@@ -170,6 +173,7 @@ def run_coupled_scene(scene: Scene, out_dir: Path, *, scene_path: str | None = N
         "physics": scene.physics,
         "mechanics": mechanics,
         "mechanics_criterion": criterion,
+        "notices": notices,
         "plane": plane,
         "laplacian": scene.numerics.laplacian,
         "momentum_correction": (scene.numerics.momentum_correction if scene.numerics.gradient_correction
@@ -270,4 +274,19 @@ def static_thermal_displacement(ps, idx, thermal_strain_line):
     uc = np.interp(xc, xs_s, cum)
     out = np.empty_like(cum)
     out[order] = cum - uc
+    return out
+
+
+def mechanics_notices(scene, ps, mechanics: str) -> list[str]:
+    """Warnings about the chosen mechanics that do not stop the run (printed and kept in the
+    summary's ``results.notices``)."""
+    out = []
+    scale = float(scene.numerics.inertia_scaling)
+    plastic = ps.model is not None and bool(np.any(ps.model[ps.mech] == 2))
+    if mechanics == "dynamic" and scale > 1.0 and plastic:
+        out.append(f"time.mechanics dynamic with numerics.inertia_scaling {scale:g} on an elastic-plastic body: the "
+                   f"scaled inertia over-responds to the thermal load and flows plastically where the solid does "
+                   f"not (bare plate, dx 10 mm, 0-2 s, against the paper's inertia: von Mises 17 % of its peak "
+                   f"away at 1e4, 5.6 % at 1e2; time.mechanics quasi_static 0.85 %: docs/speed-accuracy.md); for "
+                   f"the plastic field use time.mechanics quasi_static or numerics.inertia_scaling 1")
     return out

@@ -375,3 +375,16 @@ def test_frozen_momentum_correction_packs_the_same_stress_and_reaches_the_same_e
         vf, vs = a["particles/all/von_mises_stress/value"][-1], b["particles/all/von_mises_stress/value"][-1]
     assert np.abs(vf - vs).max() < 1e-4 * np.abs(vs).max()
     assert np.abs(sf - ss).max() < 1e-4 * np.abs(vs).max()
+
+
+def test_dynamic_mechanics_with_scaled_inertia_on_a_plastic_body_is_flagged(tmp_path):
+    """The inertia-scaled explicit solver gets the plastic field wrong (17 % of the von Mises
+    peak at x1e4 on the bare plate: docs/speed-accuracy.md): such a run says so on the console
+    and in results.notices; the quasi-static run and the paper-inertia run of the same plate do not."""
+    short = ["time.end=0.02", "time.outputs=[0.02]"]
+    _, dyn = _bare_plate(tmp_path, "dyn1e4", ["time.mechanics=dynamic", *short])
+    _, dyn1 = _bare_plate(tmp_path, "dyn1", ["time.mechanics=dynamic", "numerics.inertia_scaling=1",
+                                             "time.end=2e-4", "time.outputs=[2e-4]"])
+    _, qs = _bare_plate(tmp_path, "qs", ["time.mechanics=quasi_static", *short])
+    assert len(dyn["notices"]) == 1 and "inertia_scaling 10000" in dyn["notices"][0]
+    assert dyn1["notices"] == [] and qs["notices"] == []
