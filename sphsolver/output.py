@@ -112,6 +112,7 @@ class H5MDWriter:
         #: (parent group path, element name) -> its (step, time, value) datasets: an append then
         #: costs its 6 dataset operations, not 8 name lookups besides (3x faster: docs/benchmarks.md)
         self._elements: dict[tuple[str, str], tuple] = {}
+        self._probes: set[str] = set()        # probes whose indices and s are written
         if resume_frames is not None:
             if not self.tmp.exists() and self.path.exists() and not self.path.is_symlink():
                 os.replace(self.path, self.tmp)       # interrupted after the trajectory was closed
@@ -235,12 +236,12 @@ class H5MDWriter:
     def write_probe(self, name: str, indices: np.ndarray, s: np.ndarray, step: int, time: float,
                     fields: dict[str, np.ndarray]):
         parent = f"observables/probes/{name}"
-        if (parent, None) not in self._elements:
+        if parent not in self._probes:
             grp = self.f.require_group(parent)
             if "indices" not in grp:
                 grp.create_dataset("indices", data=indices).attrs["unit"] = _str("1")
                 grp.create_dataset("s", data=s).attrs["unit"] = _str("m")
-            self._elements[(parent, None)] = ()
+            self._probes.add(parent)
         for fname, arr in fields.items():
             arr = np.asarray(arr)[indices]
             self._append(self._element(parent, fname, arr.shape, arr.dtype), step, time, arr)

@@ -585,6 +585,8 @@ CASES += [
          ["scene.yaml", "numerics.quasi_static.return_mapping", "implicit", "increment", "path"]),
     Case("range/return-substeps-zero", lambda c: _sim_set(c, "numerics.quasi_static.return_substeps=0"),
          ["scene.yaml", "numerics.quasi_static.return_substeps", "0"]),
+    Case("types/frozen-correction-word", lambda c: _sim_set(c, "numerics.quasi_static.frozen_correction=sometimes"),
+         ["scene.yaml", "numerics.quasi_static.frozen_correction", "sometimes"]),
     Case("finite/initial-velocity-nan", lambda c: _sim_set(c, "bodies.0.initial_velocity=[.nan, 0.0]"),
          ["scene.yaml", "bodies.0.initial_velocity.0", "nan", "finite"]),
     Case("finite/initial-temperature-inf", lambda c: _sim_set(c, "bodies.0.initial_temperature=.inf"),

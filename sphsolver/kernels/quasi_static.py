@@ -57,13 +57,14 @@ def relax_kinetic_damping(state, material, neighbours, scheme, bc, dt, scratch, 
     resets = 0
     undamped = without_damping(scheme)
     st = SolidState(*state)
-    v, mass = st.v, SolidMaterial(*material).mass
+    mat = SolidMaterial(*material)
+    v, mass = st.v, mat.mass
     b = VelocityBC(*bc)
     rm = ReturnMapping(*ret)
     sp = SchemeParams(*scheme)
     if rm.frozen_B and sp.particle:
-        momentum_corrections(st.x, st.rho, mass, SolidMaterial(*material).mech, b.fixed_mask,
-                             Neighbours(*neighbours).nbr, sp.h, sp.dim, sp.gnorm, rm.B)
+        momentum_corrections(st.x, st.rho, mass, mat.mech, b.fixed_mask, Neighbours(*neighbours).nbr, sp.h, sp.dim,
+                             sp.gnorm, rm.B)
     n = v.shape[0]
     for s in range(nsteps):
         leapfrog_step(state, material, neighbours, undamped, bc, dt, scratch, ret)
