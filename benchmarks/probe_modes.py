@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 from sphsolver.compare_runs import _probe  # noqa: E402
 from sphsolver.output import open_trajectory  # noqa: E402
 
-SHOWN = ("temperature", "von_mises_stress", "stress_xx", "stress_yy", "stress_zz")
+SHOWN = ("temperature", "von_mises_stress", "stress_xx", "stress_yy", "stress_zz", "displacement_x")
 
 
 def _segments(run: Path, probe: str) -> list[np.ndarray]:

@@ -25,17 +25,23 @@ def probe_profiles(path: Path, title: str, coord_label: str, s: np.ndarray, time
     fig, ax = plt.subplots(figsize=(7, 4.2))
     fig.subplots_adjust(left=0.13, right=0.97, bottom=0.12, top=0.92)
     colours = plt.cm.viridis(np.linspace(0, 0.9, max(len(times), 1)))
-    for t, v, col in zip(times, values, colours):
-        ax.plot(s, v, "o", ms=2.5, color=col, label=f"SPH t = {t:g} s")
-    if reference is not None:
-        for t, r, col in zip(times, reference, colours):
-            ax.plot(s, r, "-", lw=1.0, color=col, label=f"analytical t = {t:g} s")
+    # one legend entry per time (its marker over its line): half the entries of one per curve,
+    # and the legend is a quarter of a figure's drawing time
+    handles = []
+    for k, (v, col) in enumerate(zip(values, colours)):
+        (dots,) = ax.plot(s, v, "o", ms=2.5, color=col)
+        if reference is not None:
+            (line,) = ax.plot(s, reference[k], "-", lw=1.0, color=col)
+            handles.append((dots, line))
+        else:
+            handles.append(dots)
     name, unit = LABELS.get(field, (field, ""))
     ax.set_xlabel(coord_label)
     ax.set_ylabel(f"{name} [{unit}]")
     ax.set_title(title, fontsize=9, wrap=True)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(handles, [f"t = {t:g} s" for t in times], fontsize=7, title_fontsize=7,
+              title="markers: SPH, lines: analytical" if reference is not None else "markers: SPH")
     with atomic_path(path) as tmp:
         fig.savefig(tmp, **PNG)
     plt.close(fig)
