@@ -362,13 +362,15 @@ class CoupledSystem:
     def maybe_rebuild(self, st: CoupledState):
         ps = self.ps
         moved = np.max(np.linalg.norm(st.x - self.x_build, axis=1)) if ps.n else 0.0
-        if moved > 0.5 * self.skin:
+        if not moved <= 0.5 * self.skin:      # (NaN too)
+            self.check(st)       # a run going unstable stops here with its diagnostic, not in the search
             self.rebuild(st)
             return
         if self.numerics.heat_configuration == "reference":
             return
         moved_h = np.max(np.linalg.norm(st.x - self.x_heat, axis=1)) if ps.n else 0.0
-        if moved_h > self.numerics.thermal_rebuild_tolerance * ps.dx:
+        if not moved_h <= self.numerics.thermal_rebuild_tolerance * ps.dx:
+            self.check(st)
             self.rebuild_heat(st)
 
     def check(self, st: CoupledState):

@@ -104,14 +104,22 @@ def build_neighbour_slots(x: np.ndarray, radius) -> tuple[np.ndarray, np.ndarray
     x3[:, :dim] = x
     if n == 0:
         return np.zeros((0, 0), np.int32), np.zeros(0, np.int32)
+    if not np.isfinite(x3).all():
+        i = int(np.argmax(~np.isfinite(x3).all(axis=1)))
+        raise ValueError(f"neighbour search: position of particle {i} is not finite ({x3[i].tolist()})")
     lo = x3.min(axis=0) - 1e-12
     hi = x3.max(axis=0)
     cell = float(rad.max())
-    ncell = np.maximum(1, np.floor((hi - lo) / cell).astype(np.int64) + 1)
-    # cap the cell count for very sparse sets: grow the cell size instead
-    while ncell.prod() > 8 * n + 64:
-        cell *= 1.5
-        ncell = np.maximum(1, np.floor((hi - lo) / cell).astype(np.int64) + 1)
+    # cap the cell count for very sparse sets: grow the cell size instead. The count is formed
+    # in floating point: a particle thrown far away (a run going unstable) made the int64
+    # product wrap negative, which passed the cap and indexed out of bounds (a segfault)
+    cap = 8.0 * n + 64.0
+    with np.errstate(over="ignore"):
+        ncell_f = np.maximum(1.0, np.floor((hi - lo) / cell) + 1.0)
+        while float(np.prod(ncell_f)) > cap:
+            cell *= max(1.5, (float(np.prod(ncell_f)) / cap) ** (1.0 / 3.0))
+            ncell_f = np.maximum(1.0, np.floor((hi - lo) / cell) + 1.0)
+    ncell = ncell_f.astype(np.int64)
     cid = _cell_coords(x3, lo, 1.0 / cell, ncell)
     order = np.argsort(cid, kind="stable")
     sorted_c = cid[order]

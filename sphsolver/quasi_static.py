@@ -234,6 +234,18 @@ class QuasiStaticSolver:
         self.s_ref = max(s_max, 1e-3 * th_max, 1e-30)
         return r_max * ps.h / self.s_ref, moved, finite
 
+    def check_runaway(self, t: float, moved: float) -> None:
+        """A relaxation whose particles moved further than the bodies' extent since the last
+        neighbour build (it is rebuilt after skin/2) has diverged, even while its state is
+        still finite: stop with a diagnostic before the neighbour search sees it."""
+        if moved > self.l_max:
+            i = int(np.argmax(np.linalg.norm(self.x - self.x_build, axis=1)))
+            raise InstabilityError(
+                f"quasi-static relaxation at t = {t:.6g} s diverged: particle {int(self.idx[i])} moved {moved:.3g} m "
+                f"since the neighbour build (the bodies span {self.l_max:.3g} m); raise the artificial viscosity "
+                f"(numerics.beta1, beta2), reduce numerics.quasi_static.cfl, or use time.mechanics: dynamic; "
+                f"the last good output is kept")
+
     def balance(self) -> dict:
         """The force balance of the last ``residual_value`` evaluation (its accelerations at rest):
         sum of free forces, sum of reactions on prescribed components, |net| / gross."""
@@ -257,7 +269,9 @@ class QuasiStaticSolver:
         relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme, self.held, self.dt,
                               self.scratch, self.step_return, nsteps, 0.0, False)
         self.S_base[:] = self.S                 # the deferred return starts from the shock's state
-        if np.max(np.linalg.norm(self.x - self.x_build, axis=1)) > 0.5 * self.skin:
+        moved = float(np.max(np.linalg.norm(self.x - self.x_build, axis=1))) if self.n else 0.0
+        if moved > 0.5 * self.skin:
+            self.check_runaway(0.0, moved)
             self.rebuild()
         return nsteps
 
@@ -277,6 +291,7 @@ class QuasiStaticSolver:
             if not finite:
                 raise InstabilityError(f"quasi-static relaxation at t = {t:.6g} s diverged (non-finite state); "
                                        f"use time.mechanics: dynamic or reduce numerics.cfl")
+            self.check_runaway(t, moved)
             if moved > 0.5 * self.skin:
                 self.rebuild()
                 r, _, _ = self.residual_value()

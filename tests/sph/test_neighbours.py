@@ -43,3 +43,26 @@ def test_per_particle_radius_uses_the_pair_mean(dim):
     for i in range(n):
         assert nbr[i, :cnt[i]].tolist() == np.flatnonzero(want[i]).tolist(), f"particle {i}"
     assert np.array_equal(want, want.T)
+
+
+def test_a_particle_thrown_far_away_does_not_break_the_search():
+    """A run going unstable can leave one particle at 1e12 m (finite): the cell count of that
+    extent once wrapped the int64 product negative, passed the cell cap and indexed out of
+    bounds (a segfault). Now the others' neighbours are unchanged and the far one has none."""
+    rng = np.random.default_rng(3)
+    x = rng.random((300, 2)) * 0.1
+    nbr, cnt = build_neighbour_slots(x, 0.02)
+    y = x.copy()
+    y[5] = [1e12, -1e12]     # each axis 5e13 cells of 0.02 m: their product wraps int64
+    nbr2, cnt2 = build_neighbour_slots(y, 0.02)
+    assert cnt2[5] == 0
+    for i in range(300):
+        if i != 5:
+            assert set(nbr2[i, :cnt2[i]]) == set(nbr[i, :cnt[i]]) - {5}
+
+
+def test_non_finite_positions_are_refused_with_the_particle_named():
+    x = np.random.default_rng(4).random((50, 3))
+    x[17, 1] = np.nan
+    with pytest.raises(ValueError, match="particle 17 is not finite"):
+        build_neighbour_slots(x, 0.3)

@@ -388,3 +388,21 @@ def test_dynamic_mechanics_with_scaled_inertia_on_a_plastic_body_is_flagged(tmp_
     _, qs = _bare_plate(tmp_path, "qs", ["time.mechanics=quasi_static", *short])
     assert len(dyn["notices"]) == 1 and "inertia_scaling 10000" in dyn["notices"][0]
     assert dyn1["notices"] == [] and qs["notices"] == []
+
+
+def test_a_diverging_relaxation_stops_with_its_diagnostic():
+    """Too little artificial viscosity (beta 0.05) and the relaxation's pseudo-step at its CFL
+    limit: the clamped strip's zero-energy modes grow and the particles run off while the state
+    is still finite. The relaxation stops with the particle and the distance named (before,
+    the neighbour search saw the thrown particle: a wrapped cell count and a segfault on the
+    insulated plate, a 'density <= 0 at step 0' message on this strip)."""
+    from mdsph.errors import InstabilityError
+
+    d = strip(clamp=True, beta1=0.05, beta2=0.05)
+    d["numerics"]["quasi_static"]["cfl"] = 1.0
+    with pytest.raises(InstabilityError, match=r"relaxation at t = 0 s diverged: particle \d+ moved .* m since the "
+                                               r"neighbour build \(the bodies span 0.21 m\)"):
+        run(d)
+    # the same strip with the default viscosity relaxes
+    res, _ = run(strip(clamp=True))
+    assert res["quasi_static"]["all_converged"]
