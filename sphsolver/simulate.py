@@ -21,7 +21,8 @@ from .cost import check_size, check_steps, estimate_particles
 from . import _threads
 from ._threads import set_threads
 from .boundary_conditions import build_boundary_conditions, run_implicit_bc
-from .kernels.heat import explicit_heat_steps_ledger
+from .heat_tiles import heat_tiles_for
+from .kernels.heat import explicit_heat_steps_ledger, explicit_heat_steps_tiled
 from .energy_ledger import ENERGY_TOLERANCE, balance, balance_summary
 from .output import read_probe_history
 from .particles import ParticleSet, build_particles
@@ -253,6 +254,7 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
     """
     T = ps.T_init.copy()
     work = np.empty_like(T)
+    tiles = heat_tiles_for(ps.x, op) if bcs is None else None
     k0, done0, step = 0, 0, 0
     if run.resumed is not None:
         meta, arr = run.resumed, run.resumed_arrays
@@ -271,7 +273,9 @@ def _explicit_with_checkpoints(op, ps, times, dt_max, run: SceneRun, on_output, 
             done = done0 if k == k0 else 0
             while done < nsteps:
                 m = min(chunk, nsteps - done)
-                if bcs is None:
+                if tiles is not None:   # mid-size scenes: both cores, bitwise the whole-array step
+                    ledger["boundary_J"] += explicit_heat_steps_tiled(T, work, tiles.arrays(), dt, m)
+                elif bcs is None:
                     ledger["boundary_J"] += explicit_heat_steps_ledger(T, work, op.nbr, op.cnt, op.a, op.src, dt, m,
                                                                        op.heat_capacity, op.held_rows)
                 else:   # surface heat and held-temperature tables (sphsolver.boundary_conditions)

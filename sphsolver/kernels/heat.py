@@ -479,6 +479,72 @@ def explicit_heat_steps_ledger(T, work, nbr, cnt, a, src, dt, nsteps, heat_capac
     return e_in
 
 
+@njit(cache=True, parallel=True, fastmath=True)
+def _tiled_heat_block(T_in, T_out, idx, size, core, nbr, a, src, held, held_n, hc, dt, nsteps, buf, power):
+    """``nsteps`` forward-Euler steps on each tile's own copy (its core and a halo of at least
+    ``nsteps`` neighbour hops), one tile per thread, then each core written to T_out: the
+    cores' values are those of the whole-array step, bit for bit (same rows, same order; a
+    wrong value at the halo's cut edge travels one hop a step and never reaches the core).
+    power[t, s]: the held-neighbour power into tile t's core rows at step s [W]."""
+    tiles = idx.shape[0]
+    width = nbr.shape[2]
+    for t in prange(tiles):
+        m = size[t]
+        cur = buf[t, 0]
+        nxt = buf[t, 1]
+        for q in range(m):
+            cur[q] = T_in[idx[t, q]]
+        for s in range(nsteps):
+            p = 0.0
+            for r in range(held_n[t]):
+                i = held[t, r, 0]
+                k = held[t, r, 1]
+                p += hc[t, r] * a[t, i, k] * (cur[nbr[t, i, k]] - cur[i])
+            power[t, s] = p
+            for q in range(m):
+                Ti = cur[q]
+                acc = 0.0
+                for k in range(width):
+                    acc += a[t, q, k] * (cur[nbr[t, q, k]] - Ti)
+                nxt[q] = Ti + dt * (acc + src[t, q])
+            tmp = cur
+            cur = nxt
+            nxt = tmp
+        for q in range(core[t]):
+            T_out[idx[t, q]] = cur[q]
+
+
+@njit(cache=True)
+def explicit_heat_steps_tiled(T, work, tiles, dt, nsteps):
+    """As :func:`explicit_heat_steps_ledger` (T advanced in place, the held-neighbour energy
+    [J] returned) on the particle tiles of ``sphsolver.heat_tiles.HeatTiles`` (``tiles``: its
+    ``arrays()``), in blocks of ``block`` steps with one parallel region per block instead of
+    one per step. T is bitwise the whole-array result; the energy is summed tile by tile in a
+    fixed order (the same for any thread count)."""
+    idx, size, core, nbr, a, src, held, held_n, hc, block, buf, power = tiles
+    cur = T
+    nxt = work
+    e_in = 0.0
+    done = 0
+    swapped = False
+    while done < nsteps:
+        kk = min(block, nsteps - done)
+        _tiled_heat_block(cur, nxt, idx, size, core, nbr, a, src, held, held_n, hc, dt, kk, buf, power)
+        for s in range(kk):
+            p = 0.0
+            for t in range(idx.shape[0]):
+                p += power[t, s]
+            e_in += dt * p
+        tmp = cur
+        cur = nxt
+        nxt = tmp
+        swapped = not swapped
+        done += kk
+    if swapped:
+        T[:] = cur
+    return e_in
+
+
 @njit(cache=True, parallel=True)
 def multiplier_matvec(x, nbr, cnt, w, active, z, dim, out):
     """out_i = sum_j w_ij g_ij(z) q_ij for active i (0 elsewhere): the multiplier system
