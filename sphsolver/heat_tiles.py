@@ -62,18 +62,16 @@ class HeatTiles:
             self.nbr[t, :loc.size] = local
             self.a[t, :loc.size] = np.where(cut, 0.0, op.a[loc])
             self.src[t, :loc.size] = op.src[loc]
-            nh.append(held[np.isin(held[:, 0], cores[t])])     # the held-neighbour rows of this core
-        hmax = max([h.shape[0] for h in nh] + [1])
+            h = held[np.isin(held[:, 0], cores[t])]             # the held-neighbour rows of this core
+            nh.append((g2l[h[:, 0]], h[:, 1], op.heat_capacity[h[:, 0]]))
+        hmax = max([rows.size for rows, _, _ in nh] + [1])
         self.held = np.zeros((count, hmax, 2), np.int64)
-        self.held_n = np.array([h.shape[0] for h in nh], np.int64)
+        self.held_n = np.array([rows.size for rows, _, _ in nh], np.int64)
         self.hc = np.zeros((count, hmax))
-        for t, h in enumerate(nh):
-            if h.shape[0]:
-                g2l = np.full(n, -1, np.int64)
-                g2l[locs[t]] = np.arange(locs[t].size)
-                self.held[t, :h.shape[0], 0] = g2l[h[:, 0]]
-                self.held[t, :h.shape[0], 1] = h[:, 1]
-                self.hc[t, :h.shape[0]] = op.heat_capacity[h[:, 0]]
+        for t, (rows, slots, cap) in enumerate(nh):
+            self.held[t, :rows.size, 0] = rows
+            self.held[t, :rows.size, 1] = slots
+            self.hc[t, :rows.size] = cap
         self.buf = np.zeros((count, 2, m))
         self.power = np.zeros((count, block))
 
