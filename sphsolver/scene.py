@@ -340,9 +340,10 @@ class QuasiStatic(StrictModel):
                                  "implicit solver does: the equilibrium does not depend on the relaxation's "
                                  "pseudo-time path); 'path' returns at every relaxation step (the relaxation's "
                                  "overshoot then flows plastically: docs/speed-accuracy.md)")
-    return_substeps: PositiveInt = Field(
-        8, description="return_mapping increment: the return is integrated along the increment's straight "
-                       "stress path in this many radially returned pieces (1: backward Euler)")
+    return_substeps: int = Field(
+        0, ge=0, description="return_mapping increment: the return along the increment's straight stress path, "
+                             "0: its exact solution (default), N >= 1: in N radially returned pieces (1: backward "
+                             "Euler; the pieces converge to the exact path at first order)")
     frozen_correction: bool = Field(
         True, description="the momentum sum's per-particle correction B_i (numerics.momentum_correction particle) "
                           "recomputed once per check_steps relaxation steps instead of at every one (one neighbour "

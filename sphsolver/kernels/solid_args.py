@@ -51,8 +51,9 @@ VelocityBC = namedtuple("VelocityBC", "fixed_mask fixed_v any_fixed")
 # J2 return of the elastic-perfectly plastic particles (model 2): deferred (bool: False, the
 # return at every step; True, S holds a load increment's elastic trial stress, and the stress
 # the forces see is the return integrated along the straight path from the increment's start
-# S_base (N, 3, 3) to S in ``substeps`` equal pieces, each radially returned: the quasi-static
-# driver's return mapping), S_base and substeps (int >= 1; unused when not deferred);
+# S_base (N, 3, 3) to S, exactly (substeps 0) or in ``substeps`` equal pieces, each radially
+# returned: the quasi-static driver's return mapping), S_base and substeps (int >= 0; unused
+# when not deferred);
 # frozen_B (bool) and B (N, 6: b00 b01 b02 b11 b12 b22): the momentum sum's per-particle
 # correction B_i read from B instead of recomputed at each step (the quasi-static relaxation
 # refreshes B once per ``relax_kinetic_damping`` call, from the positions at its start).

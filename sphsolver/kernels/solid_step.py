@@ -68,17 +68,86 @@ def store_symmetric(out, i, s00, s11, s22, s01, s02, s12):
 
 
 @njit(cache=True, inline="always")
+def straight_path_return(b00, b11, b22, b01, b02, b12, t00, t11, t22, t01, t02, t12, yield_stress):
+    """The exact solution of J2 perfect plasticity (associated flow, elastic-perfectly plastic)
+    along the straight deviatoric trial path from b (the increment's start, inside or on the
+    yield sphere |s| = R = sqrt(2/3) sigma_y, |s|^2 = s:s) to the trial t [Pa]; the limit of
+    ``increment_return``'s pieces as their number grows (tests/sph/test_return_mapping.py).
+
+    Elastic until the path leaves the sphere, at s1 = b + tau1 (t - b), tau1 the root in [0, 1]
+    of |b + tau (t - b)|^2 = R^2 (none: the whole path is elastic). From there the flow rule
+    ds = Delta dtau - (s:Delta / R^2) s dtau keeps s on the sphere, in the plane of s1 and
+    n = Delta/|Delta|, and the angle theta to n obeys d theta = -(|Delta|/R) sin theta dtau:
+    tan(theta/2) = tan(theta1/2) e^(-D/R), D = (1 - tau1) |Delta|. With u = tan(theta/2) and
+    w = s1 - (s1:n) n (|w| = R sin theta1), the end stress is R cos(theta) n +
+    2 e^(-D/R) w / ((1 + cos theta1)(1 + u^2)) (no division by sin theta1: proportional
+    loading, w = 0, is the same formula), and sum (sigma_eq - sigma_y) (the equivalent
+    plastic strain times 3 mu) is sigma_y ln(sin theta1 / sin theta) = sigma_y (D/R +
+    ln((1 + u^2)/(1 + u1^2))). A start outside the sphere (round-off) is first radially
+    returned. Returns the six components and that sum."""
+    R2 = yield_stress * yield_stress / 1.5
+    bb = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (b01 * b01 + b02 * b02 + b12 * b12)
+    flow = 0.0
+    if bb > R2:
+        sc = math.sqrt(R2 / bb)
+        flow = yield_stress * (1.0 / sc - 1.0)
+        b00 *= sc; b11 *= sc; b22 *= sc; b01 *= sc; b02 *= sc; b12 *= sc
+        bb = R2
+    d00 = t00 - b00; d11 = t11 - b11; d22 = t22 - b22; d01 = t01 - b01; d02 = t02 - b02; d12 = t12 - b12
+    dd = d00 * d00 + d11 * d11 + d22 * d22 + 2.0 * (d01 * d01 + d02 * d02 + d12 * d12)
+    bd = b00 * d00 + b11 * d11 + b22 * d22 + 2.0 * (b01 * d01 + b02 * d02 + b12 * d12)
+    tt = t00 * t00 + t11 * t11 + t22 * t22 + 2.0 * (t01 * t01 + t02 * t02 + t12 * t12)
+    if tt <= R2 or dd <= 0.0:
+        return t00, t11, t22, t01, t02, t12, flow
+    tau1 = (math.sqrt(max(bd * bd - dd * (bb - R2), 0.0)) - bd) / dd
+    tau1 = min(max(tau1, 0.0), 1.0)
+    R = math.sqrt(R2)
+    dn = math.sqrt(dd)
+    # the exit point s1 and its split along n and across it
+    s00 = b00 + tau1 * d00; s11 = b11 + tau1 * d11; s22 = b22 + tau1 * d22
+    s01 = b01 + tau1 * d01; s02 = b02 + tau1 * d02; s12 = b12 + tau1 * d12
+    c1 = (s00 * d00 + s11 * d11 + s22 * d22 + 2.0 * (s01 * d01 + s02 * d02 + s12 * d12)) / (dn * R)   # cos theta1
+    c1 = min(max(c1, 0.0), 1.0)                       # >= 0 where a path leaves the sphere (round-off)
+    a = c1 * R / dn                                   # s1:n n = a Delta
+    w00 = s00 - a * d00; w11 = s11 - a * d11; w22 = s22 - a * d22
+    w01 = s01 - a * d01; w02 = s02 - a * d02; w12 = s12 - a * d12
+    D = (1.0 - tau1) * dn
+    e = math.exp(-D / R)
+    u1sq = max(1.0 - c1, 0.0) / (1.0 + c1)          # tan^2(theta1/2) = (1 - cos)/(1 + cos)
+    usq = u1sq * e * e
+    cth = (1.0 - usq) / (1.0 + usq)
+    fn = R * cth / dn                                 # coefficient of Delta
+    fw = 2.0 * e / ((1.0 + c1) * (1.0 + usq))         # coefficient of w
+    flow += yield_stress * (D / R + math.log((1.0 + usq) / (1.0 + u1sq)))
+    return (fn * d00 + fw * w00, fn * d11 + fw * w11, fn * d22 + fw * w22, fn * d01 + fw * w01,
+            fn * d02 + fw * w02, fn * d12 + fw * w12, flow)
+
+
+@njit(cache=True, inline="always")
 def increment_return(S, S_base, yield_stress, substeps, i):
     """J2 perfect plasticity integrated along the straight deviatoric-stress path of a load
-    increment, from the increment's start S_base[i] to its elastic trial S[i], in ``substeps``
-    equal pieces each radially returned (1: the backward-Euler return of the whole increment).
-    Returns the six components s00 s11 s22 s01 s02 s12 [Pa] and sum_k (sigma_eq,k - sigma_y)
-    [Pa] (the equivalent plastic strain grows by it over 3 mu)."""
+    increment, from the increment's start S_base[i] to its elastic trial S[i]: exactly
+    (``straight_path_return``) when ``substeps`` is 0, else in ``substeps`` equal pieces each
+    radially returned (1: the backward-Euler return of the whole increment; the pieces converge
+    to the exact path at first order). Returns the six components s00 s11 s22 s01 s02 s12 [Pa]
+    and sum_k (sigma_eq,k - sigma_y) [Pa] (the equivalent plastic strain grows by it over 3 mu).
+
+    A path whose two ends lie inside the yield surface lies inside it (the surface is
+    convex): it is elastic, and the trial is returned as it is, without the pieces (most
+    particles of a plastic scene in most increments)."""
     b00 = S_base[i, 0, 0]; b11 = S_base[i, 1, 1]; b22 = S_base[i, 2, 2]
     b01 = S_base[i, 0, 1]; b02 = S_base[i, 0, 2]; b12 = S_base[i, 1, 2]
+    t00 = S[i, 0, 0]; t11 = S[i, 1, 1]; t22 = S[i, 2, 2]
+    t01 = S[i, 0, 1]; t02 = S[i, 0, 2]; t12 = S[i, 1, 2]
+    y2 = yield_stress * yield_stress / 1.5
+    if (t00 * t00 + t11 * t11 + t22 * t22 + 2.0 * (t01 * t01 + t02 * t02 + t12 * t12) <= y2 and
+            b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (b01 * b01 + b02 * b02 + b12 * b12) <= y2):
+        return t00, t11, t22, t01, t02, t12, 0.0
+    if substeps == 0:
+        return straight_path_return(b00, b11, b22, b01, b02, b12, t00, t11, t22, t01, t02, t12, yield_stress)
     f = 1.0 / substeps
-    d00 = (S[i, 0, 0] - b00) * f; d11 = (S[i, 1, 1] - b11) * f; d22 = (S[i, 2, 2] - b22) * f
-    d01 = (S[i, 0, 1] - b01) * f; d02 = (S[i, 0, 2] - b02) * f; d12 = (S[i, 1, 2] - b12) * f
+    d00 = (t00 - b00) * f; d11 = (t11 - b11) * f; d22 = (t22 - b22) * f
+    d01 = (t01 - b01) * f; d02 = (t02 - b02) * f; d12 = (t12 - b12) * f
     flow = 0.0
     for k in range(substeps):
         b00, b11, b22, b01, b02, b12, f_k = radial_return(b00 + d00, b11 + d11, b22 + d22, b01 + d01, b02 + d02,

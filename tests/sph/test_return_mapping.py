@@ -1,6 +1,9 @@
 """The quasi-static driver's return mapping of J2 perfect plasticity over a load increment
 (kernels.solid_step.increment_return, kernels.quasi_static.commit_return / returned_stress)
-against the closed-form solution of the rate equations along a straight strain path.
+against the closed-form solution of the rate equations along a straight strain path: the
+exact return (substeps 0, ``straight_path_return``, derived independently in the kernel from
+the exit point of the path and a half-angle form) to round-off, and the radially returned
+pieces converging to it.
 
 Closed form. On the yield sphere |s| = R = sqrt(2/3) sigma_y, under a constant deviatoric
 strain rate e' (direction n), the flow rule ds/dt = 2 mu (e' - (s:e'/R^2) s) keeps s in the
@@ -124,3 +127,86 @@ def test_returned_stress_is_what_commit_books():
     returned_stress(S, S_base, 8, np.array([SY]), np.array([2]), out)
     _commit(S, S_base, 8)
     assert np.allclose(out, S, rtol=0, atol=1e-9 * R)
+
+
+def test_a_path_inside_the_sphere_from_a_yielded_start_is_elastic_and_exact():
+    """An increment that starts on the yield sphere (a particle that flowed in the last
+    increment) and whose trial lies inside it unloads elastically: by convexity the whole
+    straight path is inside, so the return is the trial bit for bit, with no plastic strain
+    and no flag. (The pieces alone, S_base + k (S - S_base)/m, can round to a hair outside
+    the sphere and book a spurious flow of ~1e-16 sigma_y; and they do not add up to S
+    exactly.) A trial a hair outside still flows: the shortcut is only for both ends inside."""
+    n, t, S_base, _ = _setup(60.0, 0.0)
+    S_base[0] *= R / np.linalg.norm(S_base[0])             # on the sphere, to round-off
+    for frac in (0.999, 0.5, -0.9):                        # inside: along -s0, or across the sphere
+        S = (S_base[0] * frac + 0.3 * (1 - abs(frac)) * R * t)[None].copy()
+        assert np.linalg.norm(S[0]) < R
+        trial = S.copy()
+        out = np.zeros_like(S)
+        returned_stress(S, S_base, 8, np.array([SY]), np.array([2]), out)
+        assert np.array_equal(out, trial)
+        count, deps, flag = _commit(S, S_base.copy(), 8)
+        assert count == 0 and deps == 0.0 and flag == 0 and np.array_equal(S, trial)
+    S = (S_base[0] * (1 + 1e-9))[None].copy()              # just outside: flows, back onto the sphere
+    count, deps, flag = _commit(S, S_base.copy(), 8)
+    assert count == 1 and flag == 1 and deps > 0.0
+    assert np.linalg.norm(S[0]) == pytest.approx(R, rel=1e-12)
+
+
+@pytest.mark.parametrize("theta0", [0.0, 30.0, 60.0, 89.0, 120.0, 170.0])
+@pytest.mark.parametrize("D_over_R", [0.05, 1.5, 6.0])
+def test_the_exact_return_is_the_closed_form(theta0, D_over_R):
+    """substeps 0: a path that unloads from theta0 > 90 deg and stays inside the sphere
+    (D <= -2 R cos theta0) is elastic and returns the trial; otherwise the end stress's angle to the strain-rate direction within 1e-9 rad of
+    tan(theta/2) = tan(theta0/2) exp(-D/R) (after the elastic unloading from theta0 > 90 deg),
+    on the sphere and deviatoric to 1e-12, the plastic strain within 1e-9 (relative) of
+    sqrt(2/3) (R / 2 mu) ln(sin theta0 / sin theta). The test's formula works from the angles
+    (atan, log of sines); the kernel's from the path's exit point and tan^2(theta/2), with no
+    angle taken; the independent routes agree where both are exact. With 256 pieces the
+    returns agree with it to the pieces' own first-order error (< 2e-3 rad)."""
+    n, t, S_base, S = _setup(theta0, D_over_R)
+    trial = S.copy()
+    count, deps, flag = _commit(S, S_base, 0)
+    if D_over_R <= -2.0 * math.cos(math.radians(theta0)):     # it unloads and stays inside: elastic
+        assert count == 0 and deps == 0.0 and np.array_equal(S, trial)
+        return
+    th_exact, deps_exact = _exact(theta0, D_over_R)
+    s = S[0]
+    assert count == 1 and flag == 1
+    assert np.linalg.norm(s) == pytest.approx(R, rel=1e-12)
+    assert abs(np.trace(s)) < 1e-12 * R
+    th = math.atan2(float(np.sum(s * t)), float(np.sum(s * n)))
+    assert abs(th - th_exact) < 1e-9
+    assert deps == pytest.approx(deps_exact, rel=1e-9)
+    _, _, S_base, S256 = _setup(theta0, D_over_R)
+    _commit(S256, S_base, 256)
+    th256 = math.atan2(float(np.sum(S256[0] * t)), float(np.sum(S256[0] * n)))
+    assert abs(th256 - th) < 2e-3
+
+
+def test_the_exact_return_from_inside_and_from_a_hair_outside():
+    """A start strictly inside the sphere flows only from where the path leaves it: the
+    result is the closed form started at the exit point (computed here from the quadratic
+    |b + tau Delta| = R by numpy's roots and the angle formula). A start outside by round-off
+    (1e-13) is pulled onto the sphere first and books that tiny flow, nothing more."""
+    n = _unit_dev(np.diag([1.0, -0.5, -0.5]))
+    t = _unit_dev([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    b = 0.5 * R * t
+    delta = 2.0 * R * n
+    roots = np.roots([np.sum(delta * delta), 2 * np.sum(b * delta), np.sum(b * b) - R * R])
+    tau1 = float(max(r.real for r in roots))
+    s1 = b + tau1 * delta
+    th1 = math.acos(float(np.sum(s1 * n)) / R)
+    D = (1 - tau1) * 2.0 * R
+    th = 2.0 * math.atan(math.tan(th1 / 2) * math.exp(-D / R))
+    deps_exact = math.sqrt(2.0 / 3.0) * R / (2.0 * MU) * math.log(math.sin(th1) / math.sin(th))
+    S_base, S = b[None].copy(), (b + delta)[None].copy()
+    count, deps, flag = _commit(S, S_base, 0)
+    assert count == 1
+    assert math.atan2(float(np.sum(S[0] * t)), float(np.sum(S[0] * n))) == pytest.approx(th, abs=1e-9)
+    assert deps == pytest.approx(deps_exact, rel=1e-9)
+    out = (1 + 1e-13) * R * t
+    S_base, S = out[None].copy(), (0.5 * R * t)[None].copy()
+    count, deps, flag = _commit(S, S_base, 0)
+    assert np.allclose(S[0], 0.5 * R * t, rtol=0, atol=1e-9 * R)
+    assert deps < 1e-12 * SY / MU
