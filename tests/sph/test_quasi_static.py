@@ -406,3 +406,59 @@ def test_a_diverging_relaxation_stops_with_its_diagnostic():
     # the same strip with the default viscosity relaxes
     res, _ = run(strip(clamp=True))
     assert res["quasi_static"]["all_converged"]
+
+
+def test_the_relaxation_viscosity_shortens_the_path_not_the_equilibrium():
+    """numerics.quasi_static.relaxation_viscosity scales the artificial viscosity of the
+    relaxation's pseudo-time path only: it vanishes at rest, so the clamped plastic strip (2D,
+    heated 50 K at once, no shock phase) reaches the same perfectly plastic state with 0.6 as
+    with 1 (sigma_xx = sigma_zz = -sigma_y within 0.5 %, the plastic strain within 2 % of 2a,
+    as in the test above, and the two runs' interior stresses within 0.1 % of sigma_y of each
+    other), in fewer relaxation steps (measured 775 against 1,150: a soft mode over-damped by
+    the viscosity creeps). The t = 0 shock is dynamics and keeps numerics.beta1 / beta2."""
+    from sphsolver.kernels.solid_args import SchemeParams
+    from sphsolver.quasi_static import QuasiStaticSolver
+
+    E, nu, alpha, dT, L, Y = 70e9, 0.3, 2e-5, 50.0, 0.2, 30e6
+    nx, ny = 21, 7
+    dx = L / (nx - 1)
+    got = {}
+    for f in (1.0, 0.6):
+        d = strip(nx=nx, ny=ny, E=E, nu=nu, alpha=alpha, dT=dT, c=1e9, clamp=True)
+        d["materials"]["m"].update(yield_stress=Y, model="elastic_plastic")
+        d["numerics"]["quasi_static"].update(shock_transits=0.0, residual_tolerance=1e-6, max_relaxation_steps=200000,
+                                            relaxation_viscosity=f)
+        out = Path(tempfile.mkdtemp(prefix="mdsph-qs-"))
+        res = run_scene(validate(Scene, d, "<test>"), out, quiet=True)["results"]
+        with h5py.File(out / "particles.h5") as h:
+            part = h["particles/all"]
+            stress = part["stress/value"][-1]
+            eps_p = part["equivalent_plastic_strain/value"][-1]
+            x0 = read_first_frame(part, "initial_position")
+        interior = (x0[:, 0] > 3 * dx) & (x0[:, 0] < L - 3 * dx)
+        assert res["quasi_static"]["all_converged"]
+        got[f] = (stress[interior], np.median(eps_p[interior]), res["quasi_static"]["relaxation_steps"])
+    a_p = alpha * dT - Y * (1 - nu) / E
+    for f, (s, ep, _) in got.items():
+        assert np.median(s[:, 0]) == pytest.approx(-Y, rel=0.005)
+        assert np.median(s[:, 2]) == pytest.approx(-Y, rel=0.005)
+        assert ep == pytest.approx(2 * a_p, rel=0.02)
+    assert np.max(np.abs(got[1.0][0] - got[0.6][0])) < 1e-3 * Y
+    assert got[0.6][2] < got[1.0][2]
+    print({f: g[2] for f, g in got.items()})
+    # the groups: the relaxation's scheme scaled, the shock's not
+    from sphsolver.coupled import CoupledSystem, initial_state
+    from sphsolver.thermal import build_thermal_operator
+
+    d = strip(clamp=True)
+    d["numerics"]["quasi_static"]["relaxation_viscosity"] = 0.6
+    sc = validate(Scene, d, "<test>")
+    ps = build_particles(sc)
+    op = build_thermal_operator(ps, [], sc.numerics.laplacian)
+    system = CoupledSystem(ps, sc.numerics, op.src, sc.numerics.laplacian, sc.time.dt_fraction, 1e9)
+    st = initial_state(ps)
+    system.rebuild(st)
+    solver = QuasiStaticSolver(system, st)
+    shock, relax = SchemeParams(*solver.scheme), SchemeParams(*solver.relax_scheme)
+    assert (shock.beta1, shock.beta2) == (sc.numerics.beta1, sc.numerics.beta2)
+    assert relax.beta1 == pytest.approx(0.6 * sc.numerics.beta1) and relax.beta2 == pytest.approx(0.6 * sc.numerics.beta2)
