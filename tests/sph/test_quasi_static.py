@@ -130,6 +130,37 @@ def test_clamped_strip_stress_with_each_momentum_correction(dim, correction):
     assert res["momentum_correction"] == correction
 
 
+PLASTIC_STRIP = dict(E=70e9, nu=0.3, alpha=2e-5, dT=50.0, L=0.2, Y=30e6, nx=21, ny=7)
+
+
+def plastic_strip(dim=2, **qs):
+    """The clamped strip, elastic-perfectly plastic (PLASTIC_STRIP), heated by 50 K at once and
+    relaxed quasi-statically from rest to 1e-6 (no shock phase; ``qs`` further
+    numerics.quasi_static keys). Returns (results, stress, equivalent plastic strain,
+    interior mask) of the last frame."""
+    p = PLASTIC_STRIP
+    L, nx, ny = p["L"], p["nx"], p["ny"]
+    dx = L / (nx - 1)
+    d = strip(nx=nx, ny=ny, E=p["E"], nu=p["nu"], alpha=p["alpha"], dT=p["dT"], c=1e9, clamp=True)
+    d["materials"]["m"].update(yield_stress=p["Y"], model="elastic_plastic")
+    d["numerics"]["quasi_static"].update(shock_transits=0.0, residual_tolerance=1e-6, max_relaxation_steps=200000,
+                                        **qs)
+    if dim == 3:
+        d["dimension"] = 3
+        d["bodies"][0]["box"] = {"lower": [0.0, 0.0, 0.0], "upper": [L, (ny - 1) * dx, (ny - 1) * dx]}
+        for b in d["velocity_boundaries"]:
+            b["velocity"] = [0.0, None, None]
+    out = Path(tempfile.mkdtemp(prefix="mdsph-qs-"))
+    res = run_scene(validate(Scene, d, "<test>"), out, quiet=True)["results"]
+    with h5py.File(out / "particles.h5") as f:
+        part = f["particles/all"]
+        stress = part["stress/value"][-1]
+        eps_p = part["equivalent_plastic_strain/value"][-1]
+        x0 = read_first_frame(part, "initial_position")
+    interior = (x0[:, 0] > 3 * dx) & (x0[:, 0] < L - 3 * dx)
+    return res, stress, eps_p, interior
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_clamped_strip_yields_to_the_perfectly_plastic_state(dim):
     """The clamped strip, elastic-perfectly plastic (yield 30 MPa), heated by 50 K at once and
@@ -146,29 +177,11 @@ def test_clamped_strip_yields_to_the_perfectly_plastic_state(dim):
     (``path``) the relaxation's overshoot flows plastically and its rebound unloads
     elastically: the stress ends at -11 MPa (2D) / -7 MPa (3D), off the yield surface, the
     failure this mapping removes."""
-    E, nu, alpha, dT, L, Y = 70e9, 0.3, 2e-5, 50.0, 0.2, 30e6
-    nx, ny = 21, 7
+    E, nu, alpha, dT, L, Y, nx = (PLASTIC_STRIP[k] for k in ("E", "nu", "alpha", "dT", "L", "Y", "nx"))
     dx = L / (nx - 1)
     got = {}
     for mode in ("increment", "path"):
-        d = strip(nx=nx, ny=ny, E=E, nu=nu, alpha=alpha, dT=dT, c=1e9, clamp=True)
-        d["materials"]["m"]["yield_stress"] = Y
-        d["materials"]["m"]["model"] = "elastic_plastic"
-        d["numerics"]["quasi_static"].update(shock_transits=0.0, return_mapping=mode, residual_tolerance=1e-6,
-                                            max_relaxation_steps=200000)
-        if dim == 3:
-            d["dimension"] = 3
-            d["bodies"][0]["box"] = {"lower": [0.0, 0.0, 0.0], "upper": [L, (ny - 1) * dx, (ny - 1) * dx]}
-            for b in d["velocity_boundaries"]:
-                b["velocity"] = [0.0, None, None]
-        out = Path(tempfile.mkdtemp(prefix="mdsph-qs-"))
-        res = run_scene(validate(Scene, d, "<test>"), out, quiet=True)["results"]
-        with h5py.File(out / "particles.h5") as f:
-            part = f["particles/all"]
-            stress = part["stress/value"][-1]
-            eps_p = part["equivalent_plastic_strain/value"][-1]
-            x0 = read_first_frame(part, "initial_position")
-        interior = (x0[:, 0] > 3 * dx) & (x0[:, 0] < L - 3 * dx)
+        res, stress, eps_p, interior = plastic_strip(dim, return_mapping=mode)
         q = res["quasi_static"]
         assert q["all_converged"]
         # momentum balance with the deferred return: the pair forces stay antisymmetric and the
@@ -419,23 +432,10 @@ def test_the_relaxation_viscosity_shortens_the_path_not_the_equilibrium():
     from sphsolver.kernels.solid_args import SchemeParams
     from sphsolver.quasi_static import QuasiStaticSolver
 
-    E, nu, alpha, dT, L, Y = 70e9, 0.3, 2e-5, 50.0, 0.2, 30e6
-    nx, ny = 21, 7
-    dx = L / (nx - 1)
+    E, nu, alpha, dT, Y = (PLASTIC_STRIP[k] for k in ("E", "nu", "alpha", "dT", "Y"))
     got = {}
     for f in (1.0, 0.6):
-        d = strip(nx=nx, ny=ny, E=E, nu=nu, alpha=alpha, dT=dT, c=1e9, clamp=True)
-        d["materials"]["m"].update(yield_stress=Y, model="elastic_plastic")
-        d["numerics"]["quasi_static"].update(shock_transits=0.0, residual_tolerance=1e-6, max_relaxation_steps=200000,
-                                            relaxation_viscosity=f)
-        out = Path(tempfile.mkdtemp(prefix="mdsph-qs-"))
-        res = run_scene(validate(Scene, d, "<test>"), out, quiet=True)["results"]
-        with h5py.File(out / "particles.h5") as h:
-            part = h["particles/all"]
-            stress = part["stress/value"][-1]
-            eps_p = part["equivalent_plastic_strain/value"][-1]
-            x0 = read_first_frame(part, "initial_position")
-        interior = (x0[:, 0] > 3 * dx) & (x0[:, 0] < L - 3 * dx)
+        res, stress, eps_p, interior = plastic_strip(relaxation_viscosity=f)
         assert res["quasi_static"]["all_converged"]
         got[f] = (stress[interior], np.median(eps_p[interior]), res["quasi_static"]["relaxation_steps"])
     a_p = alpha * dT - Y * (1 - nu) / E
