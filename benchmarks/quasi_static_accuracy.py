@@ -8,7 +8,7 @@ peak) and cost, for a set of variants (docs/speed-accuracy.md).
 A variant is "dynamic inertia S [stepped]" (time.mechanics dynamic, numerics.inertia_scaling
 S, numerics.heat_coupling stepped) or "quasi_static [dT X] [tol Y] [pred N] [ramp R] [path]"
 (temperature_increment X, residual_tolerance Y, predictor_steps N, ramp_transits R, path:
-return_mapping path; also sub N, check N, cfl C, shock N, frozen true|false, visc F); either
+return_mapping path; also sub N, check N, cfl C, shock N, frozen true|false); either
 may add "dtf F" (time.dt_fraction F). Each runs as a whole ``mdsph simulate`` process (wall
 time measured), or is reused when its directory holds a finished run with the same settings
 (--rerun: always run).
@@ -47,7 +47,7 @@ def settings(variant: str) -> list[str]:
         raise SystemExit(f"unknown variant {variant!r}")
     out = ["time.mechanics=quasi_static"] + common
     keys = {"dT": "temperature_increment", "tol": "residual_tolerance", "pred": "predictor_steps", "shock": "shock_transits", "ramp": "ramp_transits", "sub": "return_substeps", "check": "check_steps",
-            "cfl": "cfl", "frozen": "frozen_correction", "visc": "relaxation_viscosity"}
+            "cfl": "cfl", "frozen": "frozen_correction"}
     for k, key in keys.items():
         if k in w:
             out.append(f"numerics.quasi_static.{key}={w[w.index(k) + 1]}")

@@ -141,11 +141,6 @@ class QuasiStaticSolver:
             particle=system.particle_correction, beta1=nm.beta1,
             beta2=nm.beta2, gamma=nm.artificial_pressure, nbar=system.nbar, w_dp=system.w_dp,
             damping=0.0, s_m=nm.inertia_scaling, gravity=system.gravity))
-        # the relaxation's pseudo-time path (not the t = 0 shock, which is dynamics): its
-        # artificial viscosity scaled by relaxation_viscosity (zero at rest, so the equilibrium
-        # and its check do not depend on it; an over-damped soft mode creeps)
-        f = self.qs.relaxation_viscosity
-        self.relax_scheme = tuple(SchemeParams(*self.scheme)._replace(beta1=nm.beta1 * f, beta2=nm.beta2 * f))
         self.held = tuple(VelocityBC(fixed_mask=self.fixed_mask, fixed_v=self.fixed_zero, any_fixed=self.any_fixed))
         self.scratch = tuple(FusedScratch(P=self.P, Q=self.Q, acc=self.acc, drho=self.drho, L=self.L,
                                           te_sum=self.te_sum))
@@ -248,8 +243,8 @@ class QuasiStaticSolver:
             raise InstabilityError(
                 f"quasi-static relaxation at t = {t:.6g} s diverged: particle {int(self.idx[i])} moved {moved:.3g} m "
                 f"since the neighbour build (the bodies span {self.l_max:.3g} m); raise the artificial viscosity "
-                f"(numerics.beta1, beta2, numerics.quasi_static.relaxation_viscosity), reduce "
-                f"numerics.quasi_static.cfl, or use time.mechanics: dynamic; the last good output is kept")
+                f"(numerics.beta1, beta2), reduce numerics.quasi_static.cfl, or use time.mechanics: dynamic; "
+                f"the last good output is kept")
 
     def balance(self) -> dict:
         """The force balance of the last ``residual_value`` evaluation (its accelerations at rest):
@@ -288,7 +283,7 @@ class QuasiStaticSolver:
         ke = 0.0
         r, _, _ = self.residual_value()
         while r > qs.residual_tolerance and steps < qs.max_relaxation_steps:
-            ke, rs = relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.relax_scheme,
+            ke, rs = relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme,
                                            self.held, self.dt, self.scratch, self.ret, chunk, ke)
             steps += chunk
             resets += rs
@@ -341,7 +336,7 @@ class QuasiStaticSolver:
         v_drive = dx / (npred * self.dt)
         self.v[:] = v_drive
         driven = tuple(VelocityBC(fixed_mask=self.all_fixed, fixed_v=v_drive, any_fixed=True))
-        relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.relax_scheme, driven, self.dt,
+        relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme, driven, self.dt,
                               self.scratch, self.ret, npred, 0.0)
         self.v[:] = 0.0
         return npred
@@ -366,7 +361,7 @@ class QuasiStaticSolver:
             base = T_start + (j / pieces) * (T_target - T_start) + te
             self.T[:] = base
             n_j = nsteps * j // pieces - done
-            ke, _ = relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.relax_scheme, self.held,
+            ke, _ = relax_kinetic_damping(self.state(), self.material, (self.nbr, self.cnt), self.scheme, self.held,
                                           self.dt, self.scratch, self.ret, n_j, ke)
             done += n_j
             te += self.T - base

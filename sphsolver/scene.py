@@ -349,13 +349,6 @@ class QuasiStatic(StrictModel):
                           "recomputed once per check_steps relaxation steps instead of at every one (one neighbour "
                           "sweep less a step; the residual check always uses the current B_i, so the equilibrium "
                           "is the same to the tolerance: docs/speed-accuracy.md)")
-    relaxation_viscosity: float = Field(
-        1.0, gt=0.0, le=10.0, description="the relaxation's artificial viscosity as a multiple of numerics.beta1 and "
-                                          "beta2 (the t = 0 shock keeps them: it is dynamics). It vanishes at rest, so "
-                                          "the equilibrium does not depend on it, only the pseudo-time path and its "
-                                          "length: an over-damped soft mode creeps (insulated plate: 0.6 takes the "
-                                          "relaxation steps down by a third; too little diverges: "
-                                          "docs/speed-accuracy.md)")
     check_steps: PositiveInt = Field(25, description="relaxation steps between residual checks")
     heat_chunk: PositiveInt = Field(1, description="heat sub-steps between macro-step checks")
     strict: bool = Field(False, description="raise when a macro-step misses the tolerance (else recorded in the summary)")

@@ -42,10 +42,10 @@ numerics:
   beta2: 0.5
   quasi_static:
     temperature_increment: 3.0   # (default 10 K) the plastic path in 3 K load increments, equilibrium to a residual
-    residual_tolerance: 3.0e-4   # of 3e-4 (default 1e-3), the relaxation's viscosity at 0.6 of beta (the t = 0 shock
-    relaxation_viscosity: 0.6    # keeps beta): against a converged reference (dT 2 K, tol 1e-4) every midline field
-                                 # within 0.55 % of its own peak (sigma_xx; von Mises 0.15 %), 48k relaxation steps;
-                                 # dT 5 K / tol 1e-3 (the setting before): sigma_xx 2.6 % in 29k (docs/speed-accuracy.md)
+    residual_tolerance: 3.0e-4   # of 3e-4 (default 1e-3): against a converged reference (dT 2 K, tol 1e-4) every
+                                 # midline field within 0.85 % of its own peak (sigma_xx; von Mises 0.16 %), 52k
+                                 # relaxation steps; dT 5 K / tol 1e-3 (the setting before): sigma_xx 2.6 % in 29k
+                                 # (docs/speed-accuracy.md)
 probes:
   - {name: midline, kind: line, start: [0.0, 0.0625], end: [0.5, 0.0625]}
   - {name: interface_aluminium, kind: point, point: [0.05, 0.0625]}
