@@ -40,11 +40,14 @@ numerics:
   damping: 0.0                 # dynamic relaxation (damping > 0) lags the quasi-static path: see docs/insulation.md
   beta1: 0.5
   beta2: 0.5
+  skin: 0.05                   # (default 0.1 h) the relaxation's neighbour list at h + 0.05 h: at 0.1 h the cold
+                               # face's 1 % contraction brings the 2 dx pairs into the list (12 slots instead of 8,
+                               # none inside h): 15 % of the run (docs/speed-accuracy.md)
   quasi_static:
-    temperature_increment: 3.0   # (default 10 K) the plastic path in 3 K load increments, equilibrium to a residual
-    residual_tolerance: 3.0e-4   # of 3e-4 (default 1e-3): against a converged reference (dT 2 K, tol 1e-4) every
-                                 # midline field within 0.85 % of its own peak (sigma_xx; von Mises 0.16 %), 52k
-                                 # relaxation steps; dT 5 K / tol 1e-3 (the setting before): sigma_xx 2.6 % in 29k
+    temperature_increment: 2.0   # (default 10 K) the plastic path in 2 K load increments, equilibrium to a residual
+    residual_tolerance: 3.0e-4   # of 3e-4 (default 1e-3): against a converged reference (dT 2 K, tol 1e-4, heat step
+                                 # 0.05) every midline field within 0.68 % of its own peak (sigma_xx; von Mises 0.19 %),
+                                 # 55k relaxation steps; dT 5 K / tol 1e-3 (the setting before): sigma_xx 2.6 % in 29k
                                  # (docs/speed-accuracy.md)
 probes:
   - {name: midline, kind: line, start: [0.0, 0.0625], end: [0.5, 0.0625]}
