@@ -141,8 +141,12 @@ def _clean_stale(out: Path) -> None:
     if done:
         for name in ("checkpoint.h5", ".particles.h5.partial"):
             p = out / name
-            if p.is_file() and not p.is_symlink():
+            if p.is_symlink():
+                continue
+            if p.is_file():
                 p.unlink()
+            elif p.is_dir():              # the trajectory journal
+                shutil.rmtree(p, ignore_errors=True)
     for entry in out.iterdir():
         if entry.name.startswith((STAGING_PREFIX, TRASH_PREFIX)) and entry.is_dir() and not entry.is_symlink():
             shutil.rmtree(entry, ignore_errors=True)

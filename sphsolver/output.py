@@ -17,13 +17,18 @@ Every element's ``value`` (or static dataset) carries a ``unit`` attribute (H5MD
 module, SI; "1" for dimensionless numbers, ids and flags); ``stress`` carries ``components``
 (the order of its columns, VTK's: xx, yy, zz, xy, yz, xz).
 
-The file is written under a temporary name and renamed into place when closed, so a crash
-never leaves a half-written ``particles.h5`` where a good one stood.
+During a run the trajectory is a journal of whole files (:class:`H5MDWriter`), merged into
+``particles.h5`` under a temporary name and renamed into place, so a crash at any instant
+never leaves a half-written ``particles.h5`` where a good one stood, nor a journal that a
+resume cannot read.
 """
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
+import tempfile
+import zipfile
 import zlib as _zlib
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -95,44 +100,116 @@ def _str(s: str):
 
 
 class ResumeMismatch(Exception):
-    """The partial trajectory does not hold the frames the checkpoint says were written."""
+    """The trajectory journal does not hold the frames the checkpoint says were written."""
+
+
+#: the journal's header file (layout, box, parameters, static fields; HDF5)
+JOURNAL_HEAD = "head.h5"
+_STEP, _TIME = "__step__", "__time__"
+_SERIES, _STATIC = "series:", "static:"
+
+
+def _frame_name(k: int) -> str:
+    return f"frame-{k:06d}.npz"
 
 
 class H5MDWriter:
+    """The H5MD trajectory of a run, written as a *journal* and published as one file.
+
+    An HDF5 file appended to in place is not crash-consistent: a process killed while HDF5
+    rewrites a grown compressed chunk or a B-tree node can leave a file whose index points at
+    reused space, whatever was flushed before (CI, 2026-12-22: SIGKILL, then "filter returned
+    failure during read" on the resume). So nothing is appended in place. The journal
+    ``.particles.h5.partial/`` holds ``head.h5`` (H5MD header, box, parameters, static fields;
+    written once) and one file per output frame, ``frame-000003.npz`` (numpy's archive,
+    uncompressed: every element's entry of that frame, the probes' and the observables'
+    included), each written whole under a temporary name, fsynced and renamed: a frame file is
+    absent or complete, and never changes. A checkpoint records how many frames it covers; a
+    resume checks those (zip CRCs) and deletes the rest. On publish the journal is merged into
+    ``particles.h5`` in one deterministic pass (groups in sorted name order, each dataset
+    created once and filled frame by frame), so an interrupted and resumed run gives the
+    uninterrupted run's bytes; the journal goes when the run's checkpoint goes.
+    """
+
     def __init__(self, path: Path, dim: int, n: int, box_lo, box_hi, parameters: dict,
                  resume_frames: int | None = None, element_attrs: dict[str, dict] | None = None):
         self.path = Path(path)
         out = self.path.parent
         safe_subpath(out, self.path.name)
-        self.tmp = safe_subpath(out, f".{self.path.name}.partial")
+        self.journal = safe_subpath(out, f".{self.path.name}.partial")
         self.n = n
         self.dim = dim
         #: extra attributes of an element's value dataset (e.g. stress: components)
         self.element_attrs = element_attrs or {}
-        #: (parent group path, element name) -> its (step, time, value) datasets: an append then
-        #: costs its 6 dataset operations, not 8 name lookups besides (3x faster: docs/benchmarks.md)
-        self._elements: dict[tuple[str, str], tuple] = {}
-        self._probes: set[str] = set()        # probes whose indices and s are written
-        if resume_frames is not None:
-            if not self.tmp.exists() and self.path.exists() and not self.path.is_symlink():
-                os.replace(self.path, self.tmp)       # interrupted after the trajectory was closed
-            if not self.tmp.exists() and resume_frames > 0:
-                raise ResumeMismatch(f"{self.tmp}: missing")
-            if self.tmp.exists():
-                try:
-                    self.f = h5py.File(self.tmp, "a")
-                except OSError as exc:
-                    raise ResumeMismatch(f"{self.tmp}: unreadable ({exc})") from None
-                try:
-                    self._truncate(resume_frames)
-                except BaseException:
-                    self.f.close()
-                    raise
-                return
-        if self.tmp.is_symlink() or self.tmp.exists():
-            self.tmp.unlink()                          # a stale partial, or a planted link (never followed)
-        self.f = h5py.File(self.tmp, "w-")             # O_EXCL: fails rather than follow a link
-        h5 = self.f.create_group("h5md")
+        self.frames = 0                        # committed frame files
+        self._pending: dict[str, np.ndarray] | None = None   # the frame being written
+        self._head_static: dict[str, np.ndarray] | None = None
+        self._head_args: tuple | None = None
+        self._bytes = 0                        # the journal's size (the published file is no larger)
+        if resume_frames is not None and (self.journal.exists() or self.journal.is_symlink()):
+            self._reopen(resume_frames)
+            return
+        if resume_frames:
+            raise ResumeMismatch(f"{self.journal}: missing")
+        self._discard()
+        ensure_subdir(out, self.journal.name)
+        self._head_args = (dim, box_lo, box_hi, parameters)   # written with the static fields
+
+    # -------------------------------------------------------------- journal
+    def _reopen(self, frames: int) -> None:
+        """Keep the journal's first ``frames`` frames (the checkpoint's), delete the rest."""
+        j = self.journal
+        if j.is_symlink() or not j.is_dir():
+            raise ResumeMismatch(f"{j}: not a trajectory journal (an earlier version's partial file?)")
+        head = j / JOURNAL_HEAD
+        missing = [p for p in [JOURNAL_HEAD] + [_frame_name(k) for k in range(frames)] if not (j / p).is_file()]
+        if missing:
+            raise ResumeMismatch(f"{j}: {', '.join(missing[:3])} missing")
+        for k in range(frames):                # a committed frame is whole (fsynced before its rename);
+            p = j / _frame_name(k)              # one the disk lost (power cut) is caught here
+            try:
+                with zipfile.ZipFile(p) as z:
+                    bad = z.testzip()
+            except (OSError, zipfile.BadZipFile) as exc:
+                raise ResumeMismatch(f"{p}: unreadable ({exc})") from None
+            if bad is not None:
+                raise ResumeMismatch(f"{p}: {bad} fails its CRC")
+        try:
+            with h5py.File(head, "r") as f:
+                if int(f["parameters"].attrs["mdsph_layout"]) != LAYOUT_VERSION:
+                    raise ResumeMismatch(f"{head}: layout {int(f['parameters'].attrs['mdsph_layout'])}")
+                part = f["particles/all"]
+                self._head_static = {k: part[k][()] for k in part if isinstance(part[k], h5py.Dataset)}
+        except (OSError, KeyError) as exc:
+            raise ResumeMismatch(f"{head}: unreadable ({exc})") from None
+        for p in j.iterdir():                  # frames after the checkpoint, temporary files
+            if p.name != JOURNAL_HEAD and p.name not in {_frame_name(k) for k in range(frames)}:
+                p.unlink()
+        self.frames = frames
+        self._bytes = sum(p.stat().st_size for p in j.iterdir())
+
+    def _discard(self) -> None:
+        j = self.journal
+        if j.is_symlink() or j.is_file():
+            j.unlink()                         # a planted link (never followed), an old-layout partial file
+        elif j.is_dir():
+            shutil.rmtree(j)
+
+    def _ensure_head(self, static: dict[str, np.ndarray] | None = None) -> None:
+        """Write the journal's head (once; a resumed journal has it)."""
+        if self._head_args is None:
+            return
+        with atomic_path(self.journal / JOURNAL_HEAD) as tmp, h5py.File(tmp, "w") as f:
+            self._write_head(f, *self._head_args)
+            part = f["particles/all"]
+            for name, arr in (static or {}).items():
+                part.create_dataset(name, data=np.asarray(arr)).attrs["unit"] = _str(field_unit(name, self.dim))
+        self._head_args = None
+        self._head_static = {k: np.asarray(v) for k, v in (static or {}).items()}
+        self._bytes += os.path.getsize(self.journal / JOURNAL_HEAD)
+
+    def _write_head(self, f, dim, box_lo, box_hi, parameters) -> None:
+        h5 = f.create_group("h5md")
         h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
         a = h5.create_group("author")
         a.attrs["name"] = "mdsph user"
@@ -142,161 +219,198 @@ class H5MDWriter:
         units = h5.create_group("modules/units")
         units.attrs["version"] = np.array([1, 0], dtype=np.int32)
         units.attrs["system"] = _str("SI")
-        part = self.f.create_group("particles/all")
+        part = f.create_group("particles/all")
         box = part.create_group("box")
         box.attrs["dimension"] = np.int32(dim)
         box.attrs["boundary"] = np.array(["none"] * dim, dtype="S8")
         box.create_dataset("edges", data=np.asarray(box_hi) - np.asarray(box_lo)).attrs["unit"] = _str("m")
         box.create_dataset("offset", data=np.asarray(box_lo)).attrs["unit"] = _str("m")
-        par = self.f.create_group("parameters")
+        par = f.create_group("parameters")
         for k, v in parameters.items():
             par.attrs[k] = v
         par.attrs["mdsph_layout"] = np.int32(LAYOUT_VERSION)
 
-    def _truncate(self, frames: int):
-        """Drop frames written after the checkpoint being resumed (they will be rewritten);
-        refuse (ResumeMismatch) when a series holds fewer frames than the checkpoint says."""
-        short: list[str] = []
-        seen = [0]
+    def _frame(self, step: int, time: float) -> dict[str, np.ndarray]:
+        """The frame being written (one step and time for all its entries)."""
+        if self._pending is None:
+            self._ensure_head()
+            self._pending = {_STEP: np.int64(step), _TIME: np.float64(time)}
+        elif int(self._pending[_STEP]) != step or float(self._pending[_TIME]) != time:
+            raise RuntimeError(f"one frame written with two times ({float(self._pending[_TIME])!r}, {time!r} s)")
+        return self._pending
 
-        def visit(name, obj):
-            if isinstance(obj, h5py.Group) and {"step", "time", "value"} <= set(obj.keys()):
-                seen[0] += 1
-                for key in ("step", "time", "value"):
-                    ds = obj[key]
-                    if ds.shape[0] < frames and name.startswith("particles/"):
-                        short.append(f"{name}/{key}: {ds.shape[0]} < {frames}")
-                    if ds.shape[0] > frames:
-                        ds.resize((frames, *ds.shape[1:]))
-        self.f.visititems(visit)
-        if short or (frames > 0 and seen[0] == 0):
-            raise ResumeMismatch("; ".join(short) or "no series")
+    def commit(self) -> None:
+        """Write the frame, fsync it and rename it into the journal (a no-op if nothing was
+        written since the last commit)."""
+        if self._pending is None:
+            return
+        frame, self._pending = self._pending, None
+        need = sum(a.nbytes for a in frame.values()) + 4096
+        final = self.journal / _frame_name(self.frames)
+        ensure_room(self.path, need, self._bytes)    # the published file: the journal's size at most
+        fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=self.journal)
+        os.close(fd)
+        try:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **frame)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, final)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
+        self.frames += 1
+        self._bytes += os.path.getsize(final)
+
+    flush = commit
+
+    # -------------------------------------------------------------- writing
+    def write_static(self, fields: dict[str, np.ndarray]) -> None:
+        """Time-independent fields as plain datasets under particles/all (written once, into
+        the journal's head; on a resume they are there already and must be unchanged)."""
+        if self._head_args is not None:
+            self._ensure_head(fields)
+            return
+        for name, arr in fields.items():
+            have = (self._head_static or {}).get(name)
+            if have is None or not np.array_equal(have, np.asarray(arr)):
+                raise ResumeMismatch(f"particles/all/{name}: differs from this run's")
 
     def write_series(self, path: str, step: int, time: float, value) -> None:
-        """Append one value to a time series under ``path`` (e.g. observables/energy/kinetic)."""
-        parent, _, name = path.rpartition("/")
-        arr = np.asarray(value, dtype=float)
-        self._append(self._element(parent, name, arr.shape, arr.dtype), step, time, arr)
-
-    def _element(self, parent: str, name: str, shape_tail: tuple, dtype) -> tuple:
-        """The (step, time, value) datasets of the element ``parent/name`` (created on first use)."""
-        key = (parent, name)
-        ds = self._elements.get(key)
-        if ds is None:
-            g = self._series(self.f.require_group(parent), name, shape_tail, dtype)
-            ds = self._elements[key] = (g["step"], g["time"], g["value"])
-        return ds
-
-    def _series(self, group: h5py.Group, name: str, shape_tail: tuple, dtype):
-        if name in group:
-            return group[name]
-        unit = field_unit(name, self.dim)
-        g = group.create_group(name)
-        g.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64)
-        g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64).attrs["unit"] = _str("s")
-        v = g.create_dataset("value", shape=(0, *shape_tail), maxshape=(None, *shape_tail), dtype=dtype,
-                             chunks=(1, *shape_tail) if shape_tail else True, compression="gzip",
-                             compression_opts=1)
-        v.attrs["unit"] = _str(unit)
-        for k, a in self.element_attrs.get(name, {}).items():
-            v.attrs[k] = a
-        return g
-
-    def write_static(self, fields: dict[str, np.ndarray]) -> None:
-        """Time-independent fields as plain datasets under particles/all (written once; on a
-        resume they are there already and must be unchanged)."""
-        part = self.f["particles/all"]
-        for name, arr in fields.items():
-            arr = np.asarray(arr)
-            if name in part:
-                if not (isinstance(part[name], h5py.Dataset) and np.array_equal(part[name][()], arr)):
-                    raise ResumeMismatch(f"particles/all/{name}: differs from this run's")
-                continue
-            ds = part.create_dataset(name, data=arr)
-            ds.attrs["unit"] = _str(field_unit(name, self.dim))
-
-    @staticmethod
-    def _append(ds: tuple, step: int, time: float, value: np.ndarray):
-        d_step, d_time, d_value = ds
-        k = d_step.shape[0]
-        d_step.resize((k + 1,))
-        d_step[k] = step
-        d_time.resize((k + 1,))
-        d_time[k] = time
-        d_value.resize((k + 1, *d_value.shape[1:]))
-        d_value[k] = value
+        """One value of the time series element ``path`` (e.g. observables/energy/kinetic) in
+        the frame being written."""
+        field_unit(path.rpartition("/")[2], self.dim)       # every element has a unit (KeyError)
+        self._frame(step, time)[_SERIES + path] = np.asarray(value, dtype=float)
 
     def write_frame(self, step: int, time: float, fields: dict[str, np.ndarray]):
-        need = sum(np.asarray(a).nbytes for a in fields.values())
-        ensure_room(self.tmp, 2 * need, os.path.getsize(self.tmp))
+        frame = self._frame(step, time)
         for name, arr in fields.items():
-            arr = np.asarray(arr)
-            self._append(self._element("particles/all", name, arr.shape, arr.dtype), step, time, arr)
+            field_unit(name, self.dim)
+            frame[f"{_SERIES}particles/all/{name}"] = np.asarray(arr)
 
     def write_probe(self, name: str, indices: np.ndarray, s: np.ndarray, step: int, time: float,
                     fields: dict[str, np.ndarray]):
+        frame = self._frame(step, time)
         parent = f"observables/probes/{name}"
-        if parent not in self._probes:
-            grp = self.f.require_group(parent)
-            if "indices" not in grp:
-                grp.create_dataset("indices", data=indices).attrs["unit"] = _str("1")
-                grp.create_dataset("s", data=s).attrs["unit"] = _str("m")
-            self._probes.add(parent)
+        frame[f"{_STATIC}{parent}/indices"] = np.asarray(indices)
+        frame[f"{_STATIC}{parent}/s"] = np.asarray(s)
         for fname, arr in fields.items():
-            arr = np.asarray(arr)[indices]
-            self._append(self._element(parent, fname, arr.shape, arr.dtype), step, time, arr)
+            field_unit(fname, self.dim)
+            frame[f"{_SERIES}{parent}/{fname}"] = np.asarray(arr)[indices]
 
-    def flush(self):
-        self.f.flush()
-
-    def close(self, keep: bool = True, publish: bool = True):
-        """Close; ``publish`` renames the partial file to its final name, ``keep=False``
-        deletes it, ``publish=False`` leaves it for a resume."""
-        self.f.close()
+    def close(self, keep: bool = True, publish: bool = True, keep_journal: bool = False):
+        """End the trajectory. ``publish``: commit the frame being written and merge the
+        journal into the final file (the journal stays if ``keep_journal``: the run's
+        checkpoint still refers to it); ``publish=False``: drop the uncommitted frame and keep
+        the journal for a resume; ``keep=False``: delete the journal."""
         if not keep:
-            self.tmp.unlink(missing_ok=True)
-        elif publish:
-            # a canonical copy (every dataset written whole, in name order): an appended-to,
-            # truncated and resumed file and an uninterrupted one become the same bytes
-            ensure_room(self.path, os.path.getsize(self.tmp))
-            with atomic_path(self.path) as tmp:
-                canonical_copy(self.tmp, tmp)
-            self.tmp.unlink()
+            self.discard_journal()
+            return
+        if not publish:
+            self._pending = None
+            return
+        self.commit()
+        self._ensure_head()
+        ensure_room(self.path, self._bytes)
+        with atomic_path(self.path) as tmp:
+            merge_journal(self.journal / JOURNAL_HEAD, [self.journal / _frame_name(k) for k in range(self.frames)],
+                          tmp, self.dim, self.element_attrs)
+        if not keep_journal:
+            self._discard()
+
+    def discard_journal(self) -> None:
+        """Delete the journal (after the run's checkpoint is gone)."""
+        self._pending = None
+        self._discard()
 
 
-def canonical_copy(src: Path, dst: Path) -> None:
-    """Copy an HDF5 file object by object in sorted name order, each dataset written in one
-    piece with its dtype, chunking, compression and maxshape (deterministic bytes)."""
+def merge_journal(head: Path, frames: list[Path], dst: Path, dim: int,
+                  element_attrs: dict[str, dict] | None = None) -> None:
+    """Write the H5MD file of a journal: ``head`` (HDF5) and the frame archives, in order.
+
+    One deterministic pass: groups in sorted name order, attributes and datasets of the head
+    copied, each time series created once (value: one gzip-1 chunk per frame for per-particle
+    arrays; the H5MD layout in the module docstring) and filled frame by frame; a static entry
+    of the frames (a probe's indices) from its first frame. Every frame must hold the same
+    elements (the writers write the same ones at every output)."""
+    element_attrs = element_attrs or {}
+    steps, times, small, series, static = [], [], {}, None, {}
+    for k, p in enumerate(frames):         # pass 1: the layout, and every small member
+        with np.load(p) as z:
+            keys = sorted(z.files)
+            ser = [key[len(_SERIES):] for key in keys if key.startswith(_SERIES)]
+            if series is None:
+                series = {}
+                for key in ser:
+                    a = z[_SERIES + key]
+                    series[key] = (a.shape, a.dtype)
+            elif sorted(series) != ser:
+                raise RuntimeError(f"{p}: holds other elements than {frames[0].name}")
+            steps.append(int(z[_STEP]))
+            times.append(float(z[_TIME]))
+            for key in ser:
+                if not series[key][0]:
+                    small.setdefault(key, []).append(z[_SERIES + key][()])
+            for key in keys:
+                if key.startswith(_STATIC):
+                    static.setdefault(key[len(_STATIC):], z[key])
+    series = series or {}
+    tree: dict = {}
+    for path, leaf in [*((p, ("series", p)) for p in series), *((p, ("static", p)) for p in static)]:
+        node = tree
+        *parents, last = path.split("/")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[last] = leaf
+    values: dict[str, h5py.Dataset] = {}
+    nf = len(frames)
+
     def attrs(a, b):
-        for k in sorted(a.attrs.keys()):
-            b.attrs[k] = a.attrs[k]
+        for key in sorted(a.attrs.keys()):
+            b.attrs[key] = a.attrs[key]
 
-    def copy(a, b):
-        attrs(a, b)
-        for name in sorted(a.keys()):
-            obj = a[name]
-            if isinstance(obj, h5py.Group):
-                copy(obj, b.create_group(name))
-            else:
-                kw = {}
-                if obj.chunks is not None:
-                    kw.update(chunks=obj.chunks, maxshape=obj.maxshape)
-                if obj.compression is not None:
-                    kw.update(compression=obj.compression, compression_opts=obj.compression_opts)
-                if obj.chunks is not None and obj.compression is not None and obj.size > 0 \
-                        and hasattr(obj.id, "get_chunk_info"):
-                    # compressed chunks are copied as stored bytes (no recompression: ~free)
-                    ds = b.create_dataset(name, shape=obj.shape, dtype=obj.dtype, **kw)
-                    for i in range(obj.id.get_num_chunks()):
-                        info = obj.id.get_chunk_info(i)
-                        mask, raw = obj.id.read_direct_chunk(info.chunk_offset)
-                        ds.id.write_direct_chunk(info.chunk_offset, raw, mask)
+    def build(b, h, node):
+        if h is not None:
+            attrs(h, b)
+        names = sorted(set(h.keys() if h is not None else ()) | set(node))
+        for name in names:
+            leaf = node.get(name)
+            if isinstance(leaf, tuple):
+                kind, path = leaf
+                if kind == "static":
+                    ds = b.create_dataset(name, data=static[path])
+                    ds.attrs["unit"] = _str(field_unit(name, dim))
+                    continue
+                g = b.create_group(name)
+                g.create_dataset("step", data=np.asarray(steps, dtype=np.int64), maxshape=(None,), chunks=True)
+                g.create_dataset("time", data=np.asarray(times, dtype=np.float64), maxshape=(None,),
+                                 chunks=True).attrs["unit"] = _str("s")
+                shape, dtype = series[path]
+                if shape:
+                    v = g.create_dataset("value", shape=(nf, *shape), dtype=dtype, maxshape=(None, *shape),
+                                         chunks=(1, *shape), compression="gzip", compression_opts=1)
+                    values[path] = v
                 else:
-                    ds = b.create_dataset(name, data=obj[()], dtype=obj.dtype, **kw)
+                    v = g.create_dataset("value", data=np.asarray(small[path], dtype=dtype), maxshape=(None,),
+                                         chunks=True, compression="gzip", compression_opts=1)
+                v.attrs["unit"] = _str(field_unit(name, dim))
+                for key, a in element_attrs.get(name, {}).items():
+                    v.attrs[key] = a
+                continue
+            obj = h[name] if h is not None and name in h else None
+            if isinstance(obj, h5py.Dataset):
+                ds = b.create_dataset(name, data=obj[()], dtype=obj.dtype)
                 attrs(obj, ds)
+            else:
+                build(b.create_group(name), obj, leaf or {})
 
-    with h5py.File(src, "r") as fa, h5py.File(dst, "w", track_order=False) as fb:
-        copy(fa, fb)
+    with h5py.File(head, "r") as fh, h5py.File(dst, "w", track_order=False) as fb:
+        build(fb, fh, tree)
+        for k, p in enumerate(frames):     # pass 2: the per-particle arrays, one frame at a time
+            with np.load(p) as z:
+                for path in sorted(values):
+                    values[path][k] = z[_SERIES + path]
 
 
 class VTUSeries:

@@ -69,14 +69,11 @@ class SceneRun:
         try:
             self.h5 = H5MDWriter(self.out_dir / "particles.h5", ps.dim, ps.n, lo, hi, parameters,
                                  resume_frames=frames, element_attrs=attrs)
-            try:
-                self.h5.write_static(self.static)
-            except BaseException:
-                self.h5.f.close()
-                raise
+            self.h5.write_static(self.static)
         except ResumeMismatch as exc:
-            # the trajectory does not hold what the checkpoint promises (e.g. killed mid-write):
-            # start over; the integrators are deterministic, so the result is the same
+            # the journal does not hold what the checkpoint promises (frames lost with the disk's
+            # cache, an earlier version's layout): start over; the integrators are
+            # deterministic, so the result is the same
             info(f"[yellow]cannot resume[/] ({exc}); starting {scene.name} over", quiet)
             self.state, frames, times = None, None, None
             ckpt.remove(self.out_dir)
@@ -111,27 +108,29 @@ class SceneRun:
             self.vtu.write(k, t, self.ps.x, {**{a: b for a, b in self.static.items()
                                                  if a not in ("position", "initial_position")}, **fields},
                            dim=self.ps.dim)
-        self.h5.flush()
+        self.h5.commit()                 # the frame's file is complete and in the journal
         self.frame_times.append(t)
 
     def checkpoint(self, meta: dict, arrays: dict, force: bool = False):
         if self.scene.checkpoint_interval_s is None:
             return
         if force or self.clock.due():
-            self.h5.flush()
+            self.h5.commit()
             ckpt.save(self.out_dir, {**meta, "scene_sha256": self.digest,
                                      "frames_written": len(self.frame_times),
                                      "frame_times": self.frame_times}, arrays)
 
     def close(self, ok: bool, interrupted: bool = False):
-        """``ok``: publish particles.h5 (the checkpoint goes only after the summary is written:
-        :meth:`finish`). Interrupted with a checkpoint: keep the partial trajectory for the
-        resume. Unstable: publish what was written (the last good outputs)."""
-        resumable = interrupted and (self.out_dir / ckpt.NAME).exists()
-        self.h5.close(keep=True, publish=not resumable)
+        """``ok``: publish particles.h5 (the checkpoint and the trajectory journal go only after
+        the summary is written: :meth:`finish`). Interrupted with a checkpoint: keep the journal
+        for the resume. Unstable: publish what was written (the last good outputs)."""
+        has_checkpoint = (self.out_dir / ckpt.NAME).exists()
+        resumable = interrupted and has_checkpoint
+        self.h5.close(keep=True, publish=not resumable, keep_journal=ok and has_checkpoint)
 
     def finish(self):
-        ckpt.remove(self.out_dir)
+        ckpt.remove(self.out_dir)          # first: a checkpoint never outlives the journal it counts
+        self.h5.discard_journal()
 
     def verify(self, times: list[float]):
         """Before a run says complete: every output frame is in particles.h5 (and in the VTU

@@ -40,6 +40,21 @@ if _target:
         return out
 
     os.replace = _replace
+
+_in_file = os.environ.get("MDSPH_KILL_IN_FILE")
+if _in_file:                    # SIGKILL at the K-th member written to a zip archive whose name starts so
+    import zipfile
+    _left = [int(os.environ["MDSPH_KILL_MEMBER"])]
+    _open = zipfile.ZipFile.open
+
+    def _zip_open(self, name, mode="r", *a, **k):
+        if mode == "w" and os.path.basename(str(self.filename)).startswith(_in_file):
+            _left[0] -= 1
+            if _left[0] == 0:
+                os.kill(os.getpid(), signal.SIGKILL)
+        return _open(self, name, mode, *a, **k)
+
+    zipfile.ZipFile.open = _zip_open
 '''
 
 
@@ -109,12 +124,12 @@ def _interrupt_mid_run(cfg, out, sig, t_kill, timeout=120):
             proc.wait()
 
 
-def _run_with_killer(tmp_path, cfg, out, target, when, sig):
+def _run_with_killer(tmp_path, cfg, out, target, when, sig, **extra):
     inject = tmp_path / "inject"
     inject.mkdir(exist_ok=True)
     (inject / "sitecustomize.py").write_text(KILLER)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(inject), os.environ.get("PYTHONPATH", "")]),
-           "MDSPH_KILL_ON_REPLACE": target, "MDSPH_KILL_WHEN": when, "MDSPH_KILL_SIGNAL": sig}
+           "MDSPH_KILL_ON_REPLACE": target, "MDSPH_KILL_WHEN": when, "MDSPH_KILL_SIGNAL": sig, **extra}
     return subprocess.run(_cmd(cfg, out), capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
 
 
@@ -209,5 +224,53 @@ def test_sigterm_mid_run_of_a_coupled_scene(tmp_path):
     r = subprocess.run(_cmd(cfg, out), capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert read_summary(out)["results"]["resumed_from_s"] >= 0.4
+    assert _tree(out) == _tree(ref)
+    _no_leftovers(out)
+
+
+@pytest.mark.parametrize("member,target,when", [
+    (1, "none", "before"), (9, "none", "before"), (21, "none", "before"),   # inside the archive's write
+    (0, "frame-000002.npz", "before"),   # written and fsynced, not renamed
+    (0, "frame-000002.npz", "after"),    # in the journal, not yet counted by a checkpoint
+])
+def test_sigkill_while_a_frame_is_written_then_same_command(reference, tmp_path, member, target, when):
+    """SIGKILL while the 100 s output frame goes into the journal (at the 1st, 9th or last of its 21
+    arrays, or around its rename), with a checkpoint of two frames on disk: the resume
+    neither trusts nor trips on the half-written frame (CI, 2026-12-22: the earlier
+    in-place-appended trajectory gave "filter returned failure during read" here), and the
+    outputs are the uninterrupted run's bytes."""
+    cfg, ref = reference
+    out = tmp_path / "run"
+    r = _run_with_killer(tmp_path, cfg, out, target, when, "SIGKILL",
+                         MDSPH_KILL_IN_FILE=".frame-000002.npz." if member else "", MDSPH_KILL_MEMBER=str(member))
+    assert r.returncode == -signal.SIGKILL, r.stderr
+    journal = out / ".particles.h5.partial"
+    frames = sorted(p.name for p in journal.glob("frame-*.npz"))
+    assert frames == ["frame-000000.npz", "frame-000001.npz"] + (["frame-000002.npz"] if when == "after" else [])
+    assert any(p.name.endswith(".tmp") for p in journal.iterdir()) == (when == "before")
+    with h5py.File(out / "checkpoint.h5", "r") as f:
+        assert json.loads(f.attrs["meta"])["frames_written"] == 2
+    r = subprocess.run(_cmd(cfg, out), capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert read_summary(out)["results"]["resumed_from_s"] >= 10.0
+    assert _tree(out) == _tree(ref)
+    assert _stable_summary(out) == _stable_summary(ref)
+    _no_leftovers(out)
+
+
+def test_an_unreadable_committed_frame_starts_the_run_over(reference, tmp_path):
+    """A committed frame the disk lost (power cut before the page cache reached it: here, cut
+    to half its bytes) is found at the resume, which starts over with a message instead of
+    crashing or trusting it; the result is still the uninterrupted run's."""
+    cfg, ref = reference
+    out = tmp_path / "run"
+    rc, err = _interrupt_mid_run(cfg, out, signal.SIGKILL, t_kill=40.0)
+    assert rc == -signal.SIGKILL, err
+    frame = out / ".particles.h5.partial" / "frame-000001.npz"
+    frame.write_bytes(frame.read_bytes()[: frame.stat().st_size // 2])
+    r = subprocess.run([*_cmd(cfg, out)[:-1]], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert "cannot resume" in r.stdout + r.stderr and "frame-000001.npz" in r.stdout + r.stderr
+    assert read_summary(out)["results"]["resumed_from_s"] is None
     assert _tree(out) == _tree(ref)
     _no_leftovers(out)
