@@ -38,7 +38,7 @@ from mdsph.artefacts import atomic_write_json, atomic_write_text
 from mdsph.errors import ConfigError
 
 from .cluster import DEADLINE_ENV
-from .engine import read_thermo, run_input
+from .engine import read_thermo, run_input, thermo_or_none
 from .executor import Unfinished
 from .settings import RunSettings
 
@@ -99,6 +99,71 @@ def _checkpoints(wd: Path, name: str, begin: int, end: int) -> list[tuple[int, P
     return sorted(out)
 
 
+#: checkpoints known to be whole (``ckpt/verified.json``: file names)
+VERIFIED = "verified.json"
+
+
+def _read_verified(ckpt_dir: Path) -> set[str]:
+    try:
+        return set(json.loads((ckpt_dir / VERIFIED).read_text()))
+    except (OSError, ValueError, TypeError):
+        return set()
+
+
+def mark_verified(ckpt_dir: Path, names) -> None:
+    """Record checkpoint files as whole (kept with the earlier records of files that still exist)."""
+    keep = {n for n in _read_verified(ckpt_dir) | set(names) if (ckpt_dir / n).is_file()}
+    if keep or (ckpt_dir / VERIFIED).exists():
+        atomic_write_json(ckpt_dir / VERIFIED, sorted(keep))
+
+
+def _step_record(path: Optional[Path]) -> Optional[int]:
+    try:
+        text = path.read_text() if path is not None else ""
+        return int(text.split()[1]) if text.endswith("\n") else None
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def resume_point(ckpt_dir: Path, found: list[tuple[int, Path]], last_log: Optional[Path] = None,
+                 last_start: Optional[int] = None, step_record: Optional[Path] = None,
+                 usable: Callable[[int], bool] = lambda s: True) -> Optional[tuple[int, Path]]:
+    """The newest checkpoint of ``found`` that is known to be whole and ``usable``; every
+    checkpoint after it is deleted (it may have been cut by a kill, and the resumed run writes
+    it again), and those kept are recorded in ``ckpt/verified.json``.
+
+    LAMMPS writes restart files in place, so a kill while it writes one leaves a truncated
+    file with the name of a good one. A checkpoint counts as whole when it is recorded as
+    verified (its part exited normally, or an earlier resume proved it), when the last part's
+    step record (printed after its final ``write_restart``) reaches it, when the last part
+    (started at ``last_start``, log ``last_log``) printed a complete thermo row after it
+    (LAMMPS writes a step's restart before its thermo row), or when it is the last part's
+    start and that part printed a row (it was read whole). Only the last part's log counts for
+    checkpoints after its start: each part deletes the checkpoints after its own start before
+    it runs, so no older log can vouch for a file it may have overwritten."""
+    from .engine import max_complete_step
+
+    verified = _read_verified(ckpt_dir)
+    top = max_complete_step([last_log]) if last_log is not None else None
+    recorded = _step_record(step_record)
+
+    def whole(step: int, path: Path) -> bool:
+        if path.name in verified or (recorded is not None and step <= recorded):
+            return True
+        if top is None or last_start is None:
+            return False
+        return top > step if step > last_start else (step == last_start and top >= step)
+
+    trusted = [(st, p) for st, p in found if whole(st, p)]
+    start = next((c for c in reversed(trusted) if usable(c[0])), None)
+    s0 = start[0] if start is not None else -1
+    for st, p in found:
+        if st > s0:
+            p.unlink(missing_ok=True)
+    mark_verified(ckpt_dir, [p.name for st, p in trusted if st <= s0])
+    return start
+
+
 def _load_chain(wd: Path) -> list[dict]:
     try:
         return json.loads((wd / "chain.json").read_text())
@@ -147,8 +212,10 @@ def supersede_stale_run(wd: Path, name: str, new_input: str) -> Optional[str]:
     old = inp.read_text()
     if old == new_input:
         return None
-    moved = [p for p in list(wd.glob(f"{name}.p*.*")) + list(wd.glob("traj.*.dump")) + [inp, wd / "chain.json", wd / "done.json",
-                                                          wd / f"{name}.step", wd / "ckpt"] if p.exists()]
+    # the input last: until it has moved, the directory still names the old run, so a kill in
+    # the middle of the move is finished by the next run (never _wipe'd as a fresh start)
+    moved = [p for p in list(wd.glob(f"{name}.p*.*")) + list(wd.glob("traj.*.dump")) + [wd / "chain.json", wd / "done.json",
+                                                          wd / f"{name}.step", wd / "ckpt", inp] if p.exists()]
     dest = wd / "superseded" / time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     dest.mkdir(parents=True, exist_ok=True)
     for p in moved:
@@ -195,8 +262,13 @@ def run_part(run: ChainedRun, on_step: Optional[Callable[[int], None]] = None, d
         atomic_write_text(inp, base)
     settings = RunSettings.model_validate(run.settings)
     chain = _load_chain(wd)
-    ck = [c for c in _checkpoints(wd, run.name, run.begin, run.end)
-          if not run.grid or (c[0] - run.begin) % run.grid == 0]
+    last = chain[-1] if chain else None
+    stepfile = wd / f"{run.name}.step"
+    newest = resume_point(wd / "ckpt", _checkpoints(wd, run.name, run.begin, run.end),
+                          last_log=wd / f"{run.name}.p{last['part']}.log" if last else None,
+                          last_start=last["start"] if last else None, step_record=stepfile,
+                          usable=lambda st: not run.grid or (st - run.begin) % run.grid == 0)
+    ck = [newest] if newest is not None else []
     start = ck[-1][0] if ck else run.begin
     if deadline is None:
         budget = budget_s(settings)
@@ -215,10 +287,12 @@ def run_part(run: ChainedRun, on_step: Optional[Callable[[int], None]] = None, d
     chain.append({"part": part, "start": start})
     atomic_write_json(wd / "chain.json", chain)
     (wd / "ckpt").mkdir(exist_ok=True)
-    stepfile = wd / f"{run.name}.step"
     if stepfile.exists():
         stepfile.unlink()
     run_input(script, wd, f"{run.name}.p{part}", settings, run.threads, on_step=on_step)
+    # LAMMPS exited normally: every checkpoint there is whole (those after this part's start
+    # are its own; the others were verified before it ran)
+    mark_verified(wd / "ckpt", [p.name for _, p in _checkpoints(wd, run.name, run.begin, run.end + 1)])
     try:
         reached = int(stepfile.read_text().split()[1])
     except (OSError, ValueError, IndexError):
@@ -229,6 +303,7 @@ def run_part(run: ChainedRun, on_step: Optional[Callable[[int], None]] = None, d
     for _, p in cks:
         if p not in keep:
             p.unlink()             # keep the newest checkpoint (and the newest on the grid) only: disk
+    mark_verified(wd / "ckpt", [])
     if reached >= run.end:
         mark_done(wd, {**run.info, "parts": len(chain)})
         return str(wd)
@@ -260,7 +335,9 @@ def chained_thermo(workdir: Path, name: str = "run", cumulative: Sequence[str] =
         return read_thermo(wd / f"{name}.log", last_only=True)
     pieces: list[dict[str, np.ndarray]] = []
     for i, e in enumerate(chain):
-        th = read_thermo(wd / f"{name}.p{e['part']}.log", last_only=True)
+        th = thermo_or_none(wd / f"{name}.p{e['part']}.log", last_only=True)
+        if th is None:
+            continue           # a part killed before its first row (or before its log existed)
         s = th["Step"]
         # the last part that printed anything (a part stopped by its budget before its first
         # new thermo row contributes nothing: the next part restarts from the same checkpoint)
@@ -278,6 +355,8 @@ def chained_thermo(workdir: Path, name: str = "run", cumulative: Sequence[str] =
             for k in cumulative:
                 piece[k] = piece[k] + last[k][at[-1]]
         pieces.append(piece)
+    if not pieces:
+        raise ConfigError(f"{wd}: no part of the run printed a thermo row")
     keys = [k for k in pieces[0] if all(k in p for p in pieces)]
     return {k: np.concatenate([p[k] for p in pieces]) for k in keys}
 

@@ -101,7 +101,8 @@ def run_input(script: str, workdir: Path, name: str, settings: RunSettings, thre
     t0 = time.monotonic()
     with open(errpath, "w") as err:
         proc = subprocess.Popen(cmd, cwd=workdir, env=subprocess_env(threads, *choose_wait_policy(settings, threads)),
-                                stdout=subprocess.DEVNULL, stderr=err)
+                                stdout=subprocess.DEVNULL, stderr=err,
+                                preexec_fn=_die_with_parent_hook())
         try:
             while proc.poll() is None:
                 try:
@@ -161,7 +162,10 @@ def read_thermo_runs(log: Path) -> list[dict[str, np.ndarray]]:
 def unterminated_run(log: Path) -> Optional[dict[str, np.ndarray]]:
     """Thermo rows of a run that never finished (killed/interrupted: no 'Loop time' line), which
     ``LogFile`` drops; those rows are still valid trajectory samples for a resumed segment."""
-    lines = Path(log).read_text(errors="replace").splitlines()
+    text = Path(log).read_text(errors="replace")
+    lines = text.splitlines()
+    if lines and not text.endswith("\n"):
+        lines = lines[:-1]     # a row cut mid-number by a kill ("1234.5678" -> "12") is not a row
     heads = [i for i, ln in enumerate(lines) if ln.split()[:1] == ["Step"]]
     loops = [i for i, ln in enumerate(lines) if ln.startswith("Loop time of")]
     if not heads or (loops and loops[-1] > heads[-1]):
@@ -180,6 +184,75 @@ def unterminated_run(log: Path) -> Optional[dict[str, np.ndarray]]:
         return None
     arr = np.asarray(rows)
     return {k: arr[:, i] for i, k in enumerate(keys)}
+
+
+def thermo_or_none(log: Path, last_only: bool = False) -> Optional[dict[str, np.ndarray]]:
+    """:func:`read_thermo`, or None for a log that is missing or holds no complete thermo row
+    (a part killed before its first row: it contributes nothing)."""
+    try:
+        return read_thermo(log, last_only=last_only)
+    except FileNotFoundError:
+        return None
+    except LammpsError as exc:
+        if "no thermo output found" in str(exc):
+            return None
+        raise
+
+
+def max_complete_step(logs) -> Optional[int]:
+    """The largest ``Step`` of a complete thermo row (newline-terminated, every column a
+    number) in any of ``logs`` (missing ones skipped); None if there is none. LAMMPS writes a
+    step's restart file before its thermo row (``Output::write``: dumps, restart, thermo), so a
+    row at a step after a checkpoint's proves that the checkpoint was written whole."""
+    span = complete_step_range(logs)
+    return span[1] if span else None
+
+
+def complete_step_range(logs) -> Optional[tuple[int, int]]:
+    """(smallest, largest) ``Step`` of the complete thermo rows in ``logs``; None if none."""
+    lo = best = None
+    for log in logs:
+        try:
+            text = Path(log).read_text(errors="replace")
+        except OSError:
+            continue
+        lines = text.splitlines()
+        if lines and not text.endswith("\n"):
+            lines = lines[:-1]
+        ncol = None
+        for ln in lines:
+            w = ln.split()
+            if w[:1] == ["Step"]:
+                ncol = len(w)
+                continue
+            if ncol is None or len(w) != ncol:
+                continue
+            try:
+                vals = [float(x) for x in w]
+            except ValueError:
+                continue
+            step = int(vals[0])
+            best = step if best is None else max(best, step)
+            lo = step if lo is None else min(lo, step)
+    return None if best is None else (lo, best)
+
+
+def _die_with_parent_hook() -> Optional[Callable[[], None]]:
+    """Linux: a ``preexec_fn`` that makes the child get SIGKILL when the thread that started it
+    dies (``prctl(PR_SET_PDEATHSIG)``), so a LAMMPS run never outlives an mdsph killed with
+    SIGKILL and goes on writing into a work directory whose lock is free (a resume would start
+    a second LAMMPS there). libc is loaded here, in the parent: the child only calls it."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        import ctypes
+        import signal
+
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except Exception:  # pragma: no cover - no libc symbol
+        return None
+    sig = int(signal.SIGKILL)
+    return lambda: prctl(1, sig, 0, 0, 0)      # PR_SET_PDEATHSIG = 1
 
 
 def read_thermo(log: Path, last_only: bool = False) -> dict[str, np.ndarray]:

@@ -144,8 +144,11 @@ def write_h5md(topology: Path, pieces: Sequence[Piece], out: Path, *, every: Opt
     return rec
 
 
-def dumps_to_h5md(topology: Path, parts: Sequence[tuple[Path, int, float, float]], out: Path, *,
+def dumps_to_h5md(topology: Path, parts: Sequence[tuple], out: Path, *,
                   name: str = "mdsph", atom_style: str = ATOM_STYLE) -> dict:
     """Equilibrate's segments: ``parts`` = (dump file, first step of its segment, simulated time
-    at that step [s], timestep of the segment [s]) in run order, every step kept once."""
-    return write_h5md(topology, [Piece(Path(d), None, None, b, t, dt) for d, b, t, dt in parts], out)
+    at that step [s], timestep of the segment [s][, first step, last step of the part's window])
+    in run order, every step kept once (the window: a killed part's frames after the step the
+    next part resumed from are not the run's)."""
+    return write_h5md(topology, [Piece(Path(d), *(tuple(w) + (None, None))[:2], b, t, dt)
+                                 for d, b, t, dt, *w in parts], out)

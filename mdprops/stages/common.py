@@ -158,6 +158,16 @@ def figure():
     return plt.subplots(figsize=(6.4, 4.2))
 
 
+def info_complete(path: Path) -> bool:
+    """An info file our scripts ``print ... file``: present and whole (LAMMPS writes it in place;
+    a kill mid-write leaves it empty or cut, without its final newline)."""
+    try:
+        text = Path(path).read_text()
+    except OSError:
+        return False
+    return text.endswith("\n") and "step" in text.split()
+
+
 def read_info(path: Path) -> dict[str, float]:
     """The ``print ... file`` info line written by our scripts."""
     parts = Path(path).read_text().split()

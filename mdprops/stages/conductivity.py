@@ -11,6 +11,8 @@ standard deviation and standard error over the blocks after discarding the first
 """
 from __future__ import annotations
 
+import os
+import tempfile
 import time
 from pathlib import Path
 from typing import Optional
@@ -116,15 +118,57 @@ def build_runs(cfg: ConductivityConfig, state, work: Path, nbins: int, threads: 
     return runs
 
 
+def complete_blocks(text: str) -> str:
+    """The ``fix ave/chunk`` output ``text`` up to its last complete block. LAMMPS writes the
+    file in place, so a kill can cut the last block (fewer chunk rows than its header says, or
+    a row cut mid-number); that block lies after the part's last checkpoint and is run again."""
+    lines = text.splitlines(keepends=True)
+    out, i = [], 0
+    while i < len(lines):
+        ln = lines[i]
+        if ln.startswith("#") or not ln.strip():
+            if ln.endswith("\n"):
+                out.append(ln)
+            i += 1
+            continue
+        try:
+            nchunk = int(ln.split()[1])
+        except (IndexError, ValueError):
+            break
+        rows = lines[i + 1:i + 1 + nchunk]
+        ncol = len(rows[0].split()) if rows else 0
+        if len(rows) < nchunk or not ln.endswith("\n") or any(not r.endswith("\n") or len(r.split()) != ncol
+                                                           for r in rows):
+            break
+        out += [ln, *rows]
+        i += 1 + nchunk
+    return "".join(out)
+
+
+def _read_complete_chunks(path: Path):
+    text = path.read_text()
+    whole = complete_blocks(text)
+    if whole == text:
+        return read_chunks(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(whole)
+        return read_chunks(Path(tmp))
+    finally:
+        os.unlink(tmp)
+
+
 def chained_profile(prod_dir: Path):
     """(block end steps, block profiles (blocks x nbins), reduced bin centres) over all parts:
     each part's blocks after its start step up to the next part's start."""
     steps, profs, zc = [], [], None
     for part, start, nxt in chain_windows(prod_dir):
         path = prod_dir / f"profile.{part}.txt"
-        if not path.exists() or not any(ln.strip() and not ln.startswith("#") for ln in path.read_text().splitlines()):
+        if not path.exists() or not any(ln.strip() and not ln.startswith("#")
+                                        for ln in complete_blocks(path.read_text()).splitlines()):
             continue
-        ch = read_chunks(path)
+        ch = _read_complete_chunks(path)
         ts = np.asarray(ch.timesteps)
         pr = np.array([c["v_tatom"] for c in ch.chunks]).T          # (blocks, nbins)
         zc = np.array([c["coord"][0][0] for c in ch.chunks])

@@ -21,15 +21,15 @@ from mdsph.errors import ConfigError, InstabilityError, MdsphError
 from mdsph.progress import info, progress_bar
 
 from .. import analysis, scripts
-from ..chain import TIMER_MARK, budget_s
+from ..chain import TIMER_MARK, budget_s, mark_verified, resume_point
 from ..cluster import is_batch, task_settings
-from ..engine import last_thermo, read_thermo, run_input
+from ..engine import complete_step_range, last_thermo, run_input, thermo_or_none
 from ..executor import map_tasks
 from ..forcefield import MEMORY_KEYS, ForceField, ReaxFF
 from ..settings import RunSettings, choose_threads
 from ..structure import Structure, build_structure, replicate_of
 from ..units import ANGSTROM, ATM, FS, G_PER_CM3, GRAM_PER_MOL
-from .common import check_trajectory_every, chemistry_check, figure, read_info, reset_work, save_figure, structure_check, write_h5
+from .common import check_trajectory_every, chemistry_check, figure, info_complete, read_info, reset_work, save_figure, structure_check, write_h5
 
 Pair = Union[float, list[float]]
 
@@ -183,7 +183,8 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
                  f"{sinfo['initial_density_kg_m3']:.0f} kg/m^3", quiet)
 
     # --- minimisation
-    if not (work / "min.info").exists():
+    if not info_complete(work / "min.info"):      # absent, or cut by a kill: minimise (again)
+        (work / "min.info").unlink(missing_ok=True)
         script = minimize_input(cfg)
         with progress_bar("equilibrate: minimise", total=1, quiet=quiet, unit="runs") as bar:
             if is_batch(cfg.run):
@@ -211,19 +212,28 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
         for k, seg in enumerate(cfg.segments):
             end = begin + seg.steps
             done = work / f"seg{k}.info"
+            if done.exists() and not info_complete(done):
+                done.unlink()        # cut by a kill while LAMMPS printed it: the last part runs again
             logs = sorted(work.glob(f"seg{k}.p*.log"), key=lambda p: int(p.name.split(".p")[1].split(".")[0]))
             spec_path = work / f"seg{k}.spec.json"
             spec = {"segment": seg.model_dump(mode="json"), "begin": begin,
                     "start": "min" if k == 0 else f"seg{k - 1}", "force_field": ff.model_dump(mode="json", exclude=MEMORY_KEYS)}
-            if done.exists() and spec_path.exists() and json.loads(spec_path.read_text()) != spec:
+            started = done.exists() or any((work / "ckpt").glob(f"seg{k}.*.restart"))
+            if started and spec_path.exists() and json.loads(spec_path.read_text()) != spec:
                 raise ConfigError(
                     f"{config_path}: key 'segments.{k}': {out_dir / 'work'} holds segment {k} ({seg.name}) made "
                     f"with other settings; use the config that made it, another --out, or --force to start over")
+            if not done.exists():
+                atomic_write_json(spec_path, spec)   # before its first part: a kill never loses the guard
             stalled = 0
             while not done.exists():
                 ckpts = sorted(((int(p.name.split(".")[1]), p) for p in (work / "ckpt").glob(f"seg{k}.*.restart")),
                                key=lambda x: x[0])
                 ckpts = [c for c in ckpts if begin < c[0] < end]
+                span = complete_step_range(logs[-1:])    # the last part: its first row is its start
+                newest = resume_point(work / "ckpt", ckpts, last_log=logs[-1] if logs else None,
+                                      last_start=span[0] if span else None)
+                ckpts = [newest] if newest is not None else []
                 resume = bool(ckpts)
                 start = f"ckpt/{ckpts[-1][1].name}" if resume else prev
                 from_step = ckpts[-1][0] if resume else begin
@@ -255,6 +265,8 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
 
                     run_segment_part(task, on_step=on_step)
                 md_wall += time.perf_counter() - tw
+                # LAMMPS exited normally: this segment's checkpoints are whole
+                mark_verified(work / "ckpt", [p.name for p in (work / "ckpt").glob(f"seg{k}.*.restart")])
                 logs.append(work / f"seg{k}.p{part}.log")
                 newest = max([int(p.name.split(".")[1]) for p in (work / "ckpt").glob(f"seg{k}.*.restart")] + [from_step])
                 reached = end if done.exists() else min(newest, end)
@@ -270,7 +282,7 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
                     for c in old[:-1]:
                         c.unlink()
             bar.update(completed=end)
-            th = [read_thermo(p) for p in logs]
+            th = [t for t in (thermo_or_none(p) for p in logs) if t is not None]   # a part killed before its first row: nothing
             cols = {key: np.concatenate([t[key] for t in th]) for key in ("Step", "Temp", "Press", "Density", "Volume", "Lx", "Ly", "Lz")}
             step, *rest = analysis.dedupe_steps(cols["Step"], *(cols[k2] for k2 in ("Temp", "Press", "Density", "Volume", "Lx", "Ly", "Lz")))
             sel = (step >= begin) & (step <= end)
@@ -346,8 +358,12 @@ def run_equilibrate(cfg: EquilibrateConfig, out_dir: Path, *, quiet: bool = Fals
 
     parts, t0_s, b0 = [], 0.0, 0
     for k, seg in enumerate(cfg.segments):
-        for d in sorted(work.glob(f"seg{k}.p*.dump"), key=lambda p: int(p.name.split(".p")[1].split(".")[0])):
-            parts.append((d, b0, t0_s, seg.timestep_s))
+        dumps = sorted(work.glob(f"seg{k}.p*.dump"), key=lambda p: int(p.name.split(".p")[1].split(".")[0]))
+        starts = [(complete_step_range([d.with_suffix(".log")]) or (None,))[0] for d in dumps]
+        for i, d in enumerate(dumps):
+            # part i's frames up to the step the next part (that printed a row) resumed from
+            nxt = next((s for s in starts[i + 1:] if s is not None), None)
+            parts.append((d, b0, t0_s, seg.timestep_s, None, nxt))
         t0_s += seg.steps * seg.timestep_s
         b0 += seg.steps
     traj = dumps_to_h5md(work / "min.data", parts, out_dir / "trajectory.h5md", name=cfg.name)

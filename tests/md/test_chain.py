@@ -297,3 +297,52 @@ def test_a_changed_input_keeps_the_earlier_run_and_says_why(tmp_path):
     assert len(kept) == 1 and kept[0].read_bytes() == b"x"
     assert not (wd / "run.in").exists() and not (wd / "ckpt").exists()
     assert supersede_stale_run(wd, "run", "anything") is None                       # nothing left to keep
+
+
+def test_a_checkpoint_cut_by_the_kill_is_not_resumed_from(crystal, tmp_path):
+    """SIGKILL while LAMMPS writes a periodic restart (made exact: after the kill the newest
+    checkpoint is cut to half its bytes and the log to the rows before its step, as a kill
+    inside that write leaves them; LAMMPS writes a step's restart before its thermo row): the
+    same command resumes from the checkpoint before it and the curve equals the uninterrupted
+    one (before: read_restart of the cut file failed on every resume)."""
+    root, _ = crystal
+    out = tmp_path / "cut"
+    cmd = [str(Path(sys.executable).parent / "mdsph"), "tensile", str(LJ / "fcc_tensile.yaml"), "--out", str(out),
+           "--quiet", "--set", f"input={root / 'eq'}", "--set", "seeds=[1]", "--set", "run.executor.kind=serial",
+           *[x for s in SETS[1:] for x in ("--set", s)]]
+    env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="passive")
+    wd = out / "work" / "seed_1"
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        t0 = time.time()
+        while not (wd / "ckpt" / "run.2000.restart").exists():
+            assert proc.poll() is None, proc.stderr.read().decode()[-800:]
+            assert time.time() - t0 < 120, "no second checkpoint appeared"
+            time.sleep(0.02)
+        time.sleep(0.2)
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    cut = wd / "ckpt" / "run.2000.restart"
+    cut.write_bytes(cut.read_bytes()[: cut.stat().st_size // 2])
+    for p in (wd / "ckpt").glob("run.*.restart"):
+        if int(p.name.split(".")[1]) > 2000:
+            p.unlink()
+    log = wd / "run.p0.log"
+    kept, in_rows = [], False
+    for ln in log.read_text().splitlines(keepends=True):
+        w = ln.split()
+        if w[:1] == ["Step"]:
+            in_rows = True
+        elif in_rows and w and w[0].isdigit() and int(w[0]) >= 2000:
+            break
+        kept.append(ln)
+    log.write_text("".join(kept))
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+    chain = json.loads((wd / "chain.json").read_text())
+    assert [e["start"] for e in chain] == [0, 1000]
+    _assert_same(root / "ref", out, seeds=(1,))
