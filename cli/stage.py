@@ -33,7 +33,7 @@ from mdsph.artefacts import SUMMARY_NAME, atomic_write_json, check_writable, pre
 from mdsph.config import load_config
 from mdsph.errors import InstabilityError, MdsphError, OutputDirError, OutputWriteError, as_interrupt
 from mdsph.progress import console
-from mdsph.safeio import LOCK_NAME, OutDirLock, check_out_arg
+from mdsph.safeio import LOCK_NAME, OutDirLock, check_out_arg, safe_subpath
 from mdsph.signals import Terminated
 from mdsph import signals as _signals
 
@@ -41,8 +41,10 @@ MANIFEST_NAME = ".mdsph-manifest.json"
 STAGING_PREFIX = ".mdsph-staging-"
 TRASH_PREFIX = ".mdsph-old-"
 FAILED_NAME = ".mdsph-failed"
+#: the record of a ``--force`` swap in progress (finished by the next run if this one is killed)
+SWAP_NAME = ".mdsph-swap.json"
 #: names the machinery keeps in an output directory (never in a manifest, never foreign)
-INTERNAL = (LOCK_NAME, MANIFEST_NAME)
+INTERNAL = (LOCK_NAME, MANIFEST_NAME, SWAP_NAME)
 #: temporary files of mdsph.artefacts.atomic_path (tempfile.mkstemp: ".<name>.<8 chars>.tmp")
 _TMP_RE = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")
 _IO_ERRNOS = {errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EIO, errno.EROFS}
@@ -134,6 +136,7 @@ def _refuse_links(out: Path) -> None:
 def _clean_stale(out: Path) -> None:
     """Remove temporary files and staging dirs of earlier killed runs (we hold the lock), and
     the checkpoint a run killed between its summary and its clean-up left in a finished dir."""
+    _finish_swap(out)
     try:
         done = json.loads((out / SUMMARY_NAME).read_text()).get("status") == "complete"
     except (OSError, ValueError, AttributeError):
@@ -160,18 +163,58 @@ def _clean_stale(out: Path) -> None:
                     pass
 
 
-def _swap_in(staging: Path, out_dir: Path, old_written: list[str], new_written: list[str]) -> None:
-    """Replace the old run's files (and only those) with the staged run's; summary last."""
-    trash = out_dir / f"{TRASH_PREFIX}{os.getpid()}"
-    trash.mkdir()
-    order = [SUMMARY_NAME] + [f for f in old_written if f != SUMMARY_NAME]
-    for rel in order:                                   # old summary first: the dir is "unfinished"
+def _swap_in(staging: Path, out_dir: Path, old_written: list[str], new_written: list[str], stage: str,
+             foreign: list[str]) -> None:
+    """Replace the old run's files (and only those) with the staged run's; summary last. The
+    swap is a sequence of renames, so it is recorded first (``.mdsph-swap.json``): a run killed
+    in the middle of it is finished by the next run under the lock (:func:`_finish_swap`), so
+    the directory ends with the new finished run, never with neither."""
+    rec = {"staging": staging.name, "trash": f"{TRASH_PREFIX}{os.getpid()}", "old_written": old_written,
+           "new_written": new_written, "stage": stage, "foreign": foreign}
+    atomic_write_json(out_dir / SWAP_NAME, rec)
+    _complete_swap(out_dir, rec)
+
+
+def _finish_swap(out: Path) -> None:
+    """Finish the ``--force`` swap a killed run left (its new run was complete before it began)."""
+    j = out / SWAP_NAME
+    if not j.is_file() or j.is_symlink():
+        return
+    try:
+        rec = json.loads(j.read_text())
+        ok = (str(rec["staging"]).startswith(STAGING_PREFIX) and str(rec["trash"]).startswith(TRASH_PREFIX)
+              and all("/" not in rec[k] and ".." not in rec[k] for k in ("staging", "trash")))
+        for rel in [*rec["old_written"], *rec["new_written"]]:
+            safe_subpath(out, rel)                      # never a move outside --out
+        staging = out / rec["staging"]
+    except (OSError, ValueError, KeyError, TypeError, MdsphError):
+        ok = False
+    if not ok:
+        j.unlink()
+        return
+    if staging.is_dir() and not staging.is_symlink():
+        _complete_swap(out, rec)
+    else:
+        j.unlink()
+
+
+def _complete_swap(out_dir: Path, rec: dict) -> None:
+    """The renames of a swap, each done only if still needed (so a second pass finishes the
+    first): the old run's files to the trash (the old summary first: the directory is then
+    "unfinished"), the staged files in (the summary last), the manifest, then the clean-up."""
+    staging, trash = out_dir / rec["staging"], out_dir / rec["trash"]
+    old_written, new_written = rec["old_written"], rec["new_written"]
+    trash.mkdir(exist_ok=True)
+    new = set(new_written)
+    for rel in [SUMMARY_NAME] + [f for f in old_written if f != SUMMARY_NAME]:
         src = out_dir / rel
-        if src.is_file() or src.is_symlink():
+        if (src.is_file() or src.is_symlink()) and (rel not in new or (staging / rel).exists()):
             dst = trash / rel
             dst.parent.mkdir(parents=True, exist_ok=True)
             os.replace(src, dst)
     for rel in [f for f in new_written if f != SUMMARY_NAME] + [SUMMARY_NAME]:
+        if not (staging / rel).exists():
+            continue                                   # moved in by the pass a kill interrupted
         dst = out_dir / rel
         dst.parent.mkdir(parents=True, exist_ok=True)
         if dst.is_symlink():
@@ -184,8 +227,10 @@ def _swap_in(staging: Path, out_dir: Path, old_written: list[str], new_written: 
             d.rmdir()
         except OSError:
             pass
+    _write_manifest(out_dir, rec["stage"], rec["foreign"], new_written)
     shutil.rmtree(trash, ignore_errors=True)
     shutil.rmtree(staging, ignore_errors=True)
+    (out_dir / SWAP_NAME).unlink(missing_ok=True)
 
 
 # ---------------------------------------------------------------------------- errors
@@ -322,9 +367,10 @@ def _run_locked(stage, config, runner, cfg, resolved, out_dir: Path, created, qu
             fn()
         new_written = [f for f in _listing(run_dir) if staging is not None or f not in foreign]
         if staging is not None:
-            _swap_in(staging, out_dir, old_written, new_written)
+            _swap_in(staging, out_dir, old_written, new_written, stage, foreign)   # writes the manifest
             path = out_dir / SUMMARY_NAME
-        _write_manifest(out_dir, stage, foreign, new_written)
+        else:
+            _write_manifest(out_dir, stage, foreign, new_written)
     except InstabilityError as exc:
         write_summary(run_dir, schema=f"mdsph.{stage}", config=resolved, config_path=str(config),
                       inputs=[], results={"diagnostic": str(exc)}, wall_time_s=time.perf_counter() - t0,

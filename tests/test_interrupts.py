@@ -30,8 +30,11 @@ if _target:
     _sig = getattr(signal, os.environ.get("MDSPH_KILL_SIGNAL", "SIGKILL"))
     _real = os.replace
 
+    _parent = os.environ.get("MDSPH_KILL_PARENT_PREFIX", "")
+
     def _replace(src, dst, *a, **k):
-        hit = os.path.basename(os.fspath(dst)) == _target
+        hit = os.path.basename(os.fspath(dst)) == _target and \
+            os.path.basename(os.path.dirname(os.path.abspath(os.fspath(dst)))).startswith(_parent)
         if hit and _when == "before":
             os.kill(os.getpid(), _sig)
         out = _real(src, dst, *a, **k)
@@ -273,4 +276,38 @@ def test_an_unreadable_committed_frame_starts_the_run_over(reference, tmp_path):
     assert "cannot resume" in r.stdout + r.stderr and "frame-000001.npz" in r.stdout + r.stderr
     assert read_summary(out)["results"]["resumed_from_s"] is None
     assert _tree(out) == _tree(ref)
+    _no_leftovers(out)
+
+
+def test_sigkill_in_the_middle_of_a_force_swap_is_finished_by_the_next_run(reference, tmp_path):
+    """`--force` over a finished run stages the new run, then swaps it in by renames. SIGKILL
+    after the old summary and before the new files went in (at the move of the old
+    particles.h5 to the trash) left neither run (the audit, 2026-12-23: the next run deleted
+    both the trash and the staged run). Now the swap is recorded first and the next command
+    finishes it: the directory holds the new finished run, bytes equal to a fresh run with the
+    same settings, and the same command without --force says so."""
+    import shutil
+
+    cfg, ref = reference
+    out = tmp_path / "run"
+    shutil.copytree(ref, out)
+    new = ["--set", "time.dt_fraction=0.45"]
+    inject = tmp_path / "inject"
+    inject.mkdir()
+    (inject / "sitecustomize.py").write_text(KILLER)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(inject), os.environ.get("PYTHONPATH", "")]),
+           "MDSPH_KILL_ON_REPLACE": "particles.h5", "MDSPH_KILL_WHEN": "before", "MDSPH_KILL_SIGNAL": "SIGKILL",
+           "MDSPH_KILL_PARENT_PREFIX": ".mdsph-old-"}
+    r = subprocess.run([*_cmd(cfg, out), "--force", *new], capture_output=True, text=True, env=env, cwd=ROOT,
+                       timeout=300)
+    assert r.returncode == -signal.SIGKILL, r.stderr
+    assert (out / ".mdsph-swap.json").exists() and not (out / "summary.json").exists()
+    fresh = tmp_path / "fresh"
+    r = subprocess.run([*_cmd(cfg, fresh), *new], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([*_cmd(cfg, out), *new], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "holds a finished run" in r.stdout + r.stderr, r.stdout + r.stderr
+    assert _tree(out) == _tree(fresh)
+    assert _stable_summary(out) == _stable_summary(fresh)
+    assert not [p.name for p in out.iterdir() if p.name.startswith((".mdsph-old-", ".mdsph-staging", ".mdsph-swap"))]
     _no_leftovers(out)
