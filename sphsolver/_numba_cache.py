@@ -55,7 +55,10 @@ def configure() -> str:
         return CACHE_DIR
     key = kernel_source_hash()
     user = os.environ.get("NUMBA_CACHE_DIR")
-    if user and not user.rstrip("/").endswith(f"mdsph-{key}"):
+    # a directory of this key as it is: the user's own, or the one a parent mdsph process chose
+    # and passed down (before 2026-12-23 a child nested it, numba-<key>/mdsph-<key>, so every
+    # subprocess of a run or a test used other cache entries than its parent)
+    if user and Path(user.rstrip("/")).name not in (f"mdsph-{key}", f"numba-{key}"):
         d = Path(user) / f"mdsph-{key}"
     elif user:
         d = Path(user)
