@@ -99,11 +99,9 @@ def test_bulk_chained_equals_uninterrupted(crystal):
             assert np.max(np.abs(x - y)) <= 1e-7 * np.max(np.abs(x)), k
 
 
-def test_killed_tensile_resumes_from_its_newest_checkpoint(crystal, tmp_path):
-    """SIGKILL the whole stage (CLI + LAMMPS) after the first checkpoint, run the same command
-    again: the seed continues from the checkpoint, the curve equals the uninterrupted one."""
-    root, _ = crystal
-    out = tmp_path / "killed"
+def _tensile_killed_once(root, out, ready):
+    """Start the one-seed tensile run into ``out`` in its own process group and SIGKILL the
+    group (CLI + LAMMPS) once ``ready(ckpt dir)`` holds; returns (command, environment)."""
     cmd = [str(Path(sys.executable).parent / "mdsph"), "tensile", str(LJ / "fcc_tensile.yaml"), "--out", str(out),
            "--quiet", "--set", f"input={root / 'eq'}", "--set", "seeds=[1]", "--set", "run.executor.kind=serial",
            *[x for s in SETS[1:] for x in ("--set", s)]]
@@ -112,9 +110,9 @@ def test_killed_tensile_resumes_from_its_newest_checkpoint(crystal, tmp_path):
     ck = out / "work" / "seed_1" / "ckpt"
     try:
         t0 = time.time()
-        while not (ck.exists() and list(ck.glob("run.*.restart"))):
+        while not (ck.exists() and ready(ck)):
             assert proc.poll() is None, proc.stderr.read().decode()[-800:]
-            assert time.time() - t0 < 120, "no checkpoint appeared"
+            assert time.time() - t0 < 120, "the checkpoint did not appear"
             time.sleep(0.02)
         time.sleep(0.2)
         os.killpg(proc.pid, signal.SIGKILL)
@@ -123,6 +121,15 @@ def test_killed_tensile_resumes_from_its_newest_checkpoint(crystal, tmp_path):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+    return cmd, env
+
+
+def test_killed_tensile_resumes_from_its_newest_checkpoint(crystal, tmp_path):
+    """SIGKILL the whole stage (CLI + LAMMPS) after the first checkpoint, run the same command
+    again: the seed continues from the checkpoint, the curve equals the uninterrupted one."""
+    root, _ = crystal
+    out = tmp_path / "killed"
+    cmd, env = _tensile_killed_once(root, out, lambda ck: list(ck.glob("run.*.restart")))
     assert not (out / "summary.json").exists()
     subprocess.run(cmd, env=env, check=True, capture_output=True)
     chain = json.loads((out / "work" / "seed_1" / "chain.json").read_text())
@@ -307,25 +314,8 @@ def test_a_checkpoint_cut_by_the_kill_is_not_resumed_from(crystal, tmp_path):
     one (before: read_restart of the cut file failed on every resume)."""
     root, _ = crystal
     out = tmp_path / "cut"
-    cmd = [str(Path(sys.executable).parent / "mdsph"), "tensile", str(LJ / "fcc_tensile.yaml"), "--out", str(out),
-           "--quiet", "--set", f"input={root / 'eq'}", "--set", "seeds=[1]", "--set", "run.executor.kind=serial",
-           *[x for s in SETS[1:] for x in ("--set", s)]]
-    env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="passive")
     wd = out / "work" / "seed_1"
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-    try:
-        t0 = time.time()
-        while not (wd / "ckpt" / "run.2000.restart").exists():
-            assert proc.poll() is None, proc.stderr.read().decode()[-800:]
-            assert time.time() - t0 < 120, "no second checkpoint appeared"
-            time.sleep(0.02)
-        time.sleep(0.2)
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    cmd, env = _tensile_killed_once(root, out, lambda ck: (ck / "run.2000.restart").exists())
     cut = wd / "ckpt" / "run.2000.restart"
     cut.write_bytes(cut.read_bytes()[: cut.stat().st_size // 2])
     for p in (wd / "ckpt").glob("run.*.restart"):
