@@ -38,7 +38,7 @@ from mdsph.artefacts import atomic_write_json, atomic_write_text
 from mdsph.errors import ConfigError
 
 from .cluster import DEADLINE_ENV
-from .engine import read_thermo, run_input, thermo_or_none
+from .engine import complete_step_range, read_thermo, run_input, thermo_or_none
 from .executor import Unfinished
 from .settings import RunSettings
 
@@ -141,10 +141,9 @@ def resume_point(ckpt_dir: Path, found: list[tuple[int, Path]], last_log: Option
     start and that part printed a row (it was read whole). Only the last part's log counts for
     checkpoints after its start: each part deletes the checkpoints after its own start before
     it runs, so no older log can vouch for a file it may have overwritten."""
-    from .engine import max_complete_step
-
     verified = _read_verified(ckpt_dir)
-    top = max_complete_step([last_log]) if last_log is not None else None
+    span = complete_step_range([last_log]) if last_log is not None else None
+    top = span[1] if span else None
     recorded = _step_record(step_record)
 
     def whole(step: int, path: Path) -> bool:

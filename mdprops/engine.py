@@ -22,6 +22,10 @@ class LammpsError(MdsphError):
     """A LAMMPS run failed (message carries LAMMPS' own error line)."""
 
 
+class NoThermoOutput(LammpsError):
+    """A log holds no complete thermo row."""
+
+
 _UNSTABLE = ("Lost atoms", "Out of range atoms", "Non-numeric", "Bond atoms missing", "QEq convergence failed",
              "Neighbor list overflow", "Too many neighbor bins")
 _STEP = re.compile(r"^\s*(\d+)\s+[-+0-9.eE]")
@@ -155,17 +159,14 @@ def read_thermo_runs(log: Path) -> list[dict[str, np.ndarray]]:
     if tail is not None:
         runs.append(tail)
     if not runs:
-        raise LammpsError(f"{log}: no thermo output found")
+        raise NoThermoOutput(f"{log}: no thermo output found")
     return runs
 
 
 def unterminated_run(log: Path) -> Optional[dict[str, np.ndarray]]:
     """Thermo rows of a run that never finished (killed/interrupted: no 'Loop time' line), which
     ``LogFile`` drops; those rows are still valid trajectory samples for a resumed segment."""
-    text = Path(log).read_text(errors="replace")
-    lines = text.splitlines()
-    if lines and not text.endswith("\n"):
-        lines = lines[:-1]     # a row cut mid-number by a kill ("1234.5678" -> "12") is not a row
+    lines = _complete_lines(log)
     heads = [i for i, ln in enumerate(lines) if ln.split()[:1] == ["Step"]]
     loops = [i for i, ln in enumerate(lines) if ln.startswith("Loop time of")]
     if not heads or (loops and loops[-1] > heads[-1]):
@@ -191,34 +192,29 @@ def thermo_or_none(log: Path, last_only: bool = False) -> Optional[dict[str, np.
     (a part killed before its first row: it contributes nothing)."""
     try:
         return read_thermo(log, last_only=last_only)
-    except FileNotFoundError:
+    except (FileNotFoundError, NoThermoOutput):
         return None
-    except LammpsError as exc:
-        if "no thermo output found" in str(exc):
-            return None
-        raise
 
 
-def max_complete_step(logs) -> Optional[int]:
-    """The largest ``Step`` of a complete thermo row (newline-terminated, every column a
-    number) in any of ``logs`` (missing ones skipped); None if there is none. LAMMPS writes a
-    step's restart file before its thermo row (``Output::write``: dumps, restart, thermo), so a
-    row at a step after a checkpoint's proves that the checkpoint was written whole."""
-    span = complete_step_range(logs)
-    return span[1] if span else None
+def _complete_lines(log: Path) -> list[str]:
+    """The lines of ``log`` without a last one cut by a kill (no newline: "1234.5678" -> "12"
+    would parse as a row)."""
+    text = Path(log).read_text(errors="replace")
+    lines = text.splitlines()
+    return lines[:-1] if lines and not text.endswith("\n") else lines
 
 
 def complete_step_range(logs) -> Optional[tuple[int, int]]:
-    """(smallest, largest) ``Step`` of the complete thermo rows in ``logs``; None if none."""
+    """(smallest, largest) ``Step`` of the complete thermo rows (newline-terminated, every
+    column a number) in ``logs`` (missing ones skipped); None if there is none. LAMMPS writes a
+    step's restart file before its thermo row (``Output::write``: dumps, restart, thermo), so a
+    row at a step after a checkpoint's proves that the checkpoint was written whole."""
     lo = best = None
     for log in logs:
         try:
-            text = Path(log).read_text(errors="replace")
+            lines = _complete_lines(log)
         except OSError:
             continue
-        lines = text.splitlines()
-        if lines and not text.endswith("\n"):
-            lines = lines[:-1]
         ncol = None
         for ln in lines:
             w = ln.split()

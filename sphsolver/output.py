@@ -27,7 +27,6 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
-import tempfile
 import zipfile
 import zlib as _zlib
 from pathlib import Path
@@ -182,8 +181,9 @@ class H5MDWriter:
                 self._head_static = {k: part[k][()] for k in part if isinstance(part[k], h5py.Dataset)}
         except (OSError, KeyError) as exc:
             raise ResumeMismatch(f"{head}: unreadable ({exc})") from None
+        kept = {JOURNAL_HEAD, *(_frame_name(k) for k in range(frames))}
         for p in j.iterdir():                  # frames after the checkpoint, temporary files
-            if p.name != JOURNAL_HEAD and p.name not in {_frame_name(k) for k in range(frames)}:
+            if p.name not in kept:
                 p.unlink()
         self.frames = frames
         self._bytes = sum(p.stat().st_size for p in j.iterdir())
@@ -248,18 +248,8 @@ class H5MDWriter:
         need = sum(a.nbytes for a in frame.values()) + 4096
         final = self.journal / _frame_name(self.frames)
         ensure_room(self.path, need, self._bytes)    # the published file: the journal's size at most
-        fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=self.journal)
-        os.close(fd)
-        try:
-            with open(tmp, "wb") as fh:
-                np.savez(fh, **frame)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, final)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
+        with atomic_path(final) as tmp, open(tmp, "wb") as fh:   # temporary name, fsync, rename
+            np.savez(fh, **frame)
         self.frames += 1
         self._bytes += os.path.getsize(final)
 

@@ -146,8 +146,11 @@ def complete_blocks(text: str) -> str:
 
 
 def _read_complete_chunks(path: Path):
+    """``read_chunks`` of the complete blocks of ``path`` (None if it holds none)."""
     text = path.read_text()
     whole = complete_blocks(text)
+    if not any(ln.strip() and not ln.startswith("#") for ln in whole.splitlines()):
+        return None
     if whole == text:
         return read_chunks(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -165,10 +168,9 @@ def chained_profile(prod_dir: Path):
     steps, profs, zc = [], [], None
     for part, start, nxt in chain_windows(prod_dir):
         path = prod_dir / f"profile.{part}.txt"
-        if not path.exists() or not any(ln.strip() and not ln.startswith("#")
-                                        for ln in complete_blocks(path.read_text()).splitlines()):
+        ch = _read_complete_chunks(path) if path.exists() else None
+        if ch is None:
             continue
-        ch = _read_complete_chunks(path)
         ts = np.asarray(ch.timesteps)
         pr = np.array([c["v_tatom"] for c in ch.chunks]).T          # (blocks, nbins)
         zc = np.array([c["coord"][0][0] for c in ch.chunks])
